@@ -104,7 +104,8 @@ def cmd_fastmath(args):
     def run(f):
         f(a["x"], a["v"], a["m"], a["rho"], a["h"], s._cs, a["u"], s._P, a["S"], s._sigma, off,
           idx, s.mat, True, num.rotation_terms, num.strain_rate_correction, num.av_alpha,
-          num.av_beta, num.av_epsilon, num.av_conductivity, d["drho"], d["dh"], d["du"],
+          num.av_beta, num.av_epsilon, num.av_conductivity, a["body"], s._active,
+          num.sum_only_undamaged, num.corrected_stress_work, d["drho"], d["dh"], d["du"],
           d["dS"], d["acc"], s._mu_max)
     run(plain)
     out = {k: d[k].copy() for k in ref}

@@ -127,7 +127,9 @@ class Physics:
     with von Mises yielding; off = a fluid. ``fracture``: Grady-Kipp damage (needs
     ``strength``). ``yield_softening``: Y = Y0 (1 - u/u_melt) instead of the paper's
     constant Y0. ``radial_return``: f = min(Y/sqrt(3 J2), 1) instead of the paper's
-    f = min(Y^2/(3 J2), 1).
+    f = min(Y^2/(3 J2), 1). ``damaged_yield``: damage lowers the yield stress to (1 - D) Y
+    and the stress is sigma = -(1 - D H(-P)) P 1 + S (OpenSPH's von Mises rheology) instead
+    of the paper's sigma = -(1 - D H(-P)) P 1 + (1 - D) S with the undamaged Y.
     """
 
     eos: str = "tillotson"
@@ -136,13 +138,14 @@ class Physics:
     fracture: bool = True
     yield_softening: bool = False
     radial_return: bool = False
+    damaged_yield: bool = False
 
     def __post_init__(self):
         _choice(self.eos, "physics.eos", EOS_CHOICES)
         _set(self, "gamma", float(self.gamma))
         if not (math.isfinite(self.gamma) and self.gamma > 1.0):
             raise ValueError(f"physics.gamma must be > 1, got {self.gamma!r}")
-        for name in ("strength", "fracture", "yield_softening", "radial_return"):
+        for name in ("strength", "fracture", "yield_softening", "radial_return", "damaged_yield"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"physics.{name} must be true or false, got {getattr(self, name)!r}")
         if self.fracture and not self.strength:
@@ -168,7 +171,9 @@ class Numerics:
       u, S (von Mises norm sqrt(3/2 S:S)) and D^(1/3), with the floors
       ``density_floor`` [kg/m^3], ``energy_floor`` [J/kg], ``stress_floor`` [Pa] and
       ``damage_floor`` [1]: a quantity that is negligible in a few particles does not
-      set the step for all.
+      set the step for all. With ``skip_small_values`` a quantity below twice its floor
+      does not limit its particle's step at all (OpenSPH's rule), so that stresses held
+      near zero by yielding (molten material) do not stall the run.
 
     limited to [``dt_min``, ``dt_max``]; a step that would need less than dt_min stops
     the run (a runaway), as does a relative error of the total energy above
@@ -190,6 +195,9 @@ class Numerics:
     cell side in units of the median h. ``neighbour_skin``: the neighbour list holds
     pairs within (1 + skin)(h_i + h_j) and is rebuilt only when a particle has moved
     (or its h grown) by skin h (0 = a new search at every evaluation).
+    ``sum_only_undamaged``: the deviatoric stress couples only pairs of the same body whose
+    particles both still carry shear stress (D < 1, not molten); pressure and viscosity act
+    between all pairs (OpenSPH's SUM_ONLY_UNDAMAGED; :func:`sph.equations.pair_loop`).
     """
 
     courant: float = 1.0
@@ -216,6 +224,9 @@ class Numerics:
     damage_limit: float | None = None
     cell_factor: float = 1.0
     neighbour_skin: float = 0.1
+    sum_only_undamaged: bool = False
+    skip_small_values: bool = False
+    corrected_stress_work: bool = False
 
     def __post_init__(self):
         _set(self, "courant", float(in_range(self.courant, "", "numerics.courant", 1e-6, 10.0)))
@@ -244,7 +255,8 @@ class Numerics:
         _set(self, "av_epsilon", float(in_range(self.av_epsilon, "", "numerics.av_epsilon", 1e-6, 1.0)))
         _set(self, "av_conductivity", float(in_range(self.av_conductivity, "",
                                                      "numerics.av_conductivity", 0.0, 10.0)))
-        for name in ("rotation_terms", "strain_rate_correction", "damage_cap_activated"):
+        for name in ("rotation_terms", "strain_rate_correction", "damage_cap_activated",
+                     "sum_only_undamaged", "skip_small_values", "corrected_stress_work"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"numerics.{name} must be true or false, got {getattr(self, name)!r}")
         _choice(self.damage_rate_law, "numerics.damage_rate_law", RATE_LAWS)

@@ -50,7 +50,8 @@ from . import damage as dmg
 from .eos import ideal_gas, tillotson
 from .kernels import grad_factor
 from .materials import MU, U_MELT, Y0, YOUNG
-from .rheology import damaged_stress, deviatoric_stress_rate, von_mises_factor
+from .rheology import (damaged_stress, deviatoric_stress_rate, von_mises_factor,
+                       yield_limited_stress)
 
 #: EOS codes of :func:`particle_stress`.
 EOS_TILLOTSON = 0
@@ -69,8 +70,15 @@ PAIR_FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
 
 
 @njit(parallel=True, cache=True)
-def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, P, cs, sigma, csig):
-    """EOS (P, cs), damaged total stress sigma (N, 6) and signal speed csig per particle."""
+def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, damage_yield, P, cs, sigma,
+                    csig):
+    """EOS (P, cs), damaged total stress sigma (N, 6) and signal speed csig per particle.
+
+    ``damage_yield`` False: sigma = -(1 - D H(-P)) P 1 + (1 - D) S (damage scales the stress,
+    ``sph.rheology.damaged_stress``); True: sigma = -(1 - D H(-P)) P 1 + S, S already limited
+    by the damaged yield stress (1 - D) Y in :func:`apply_yield`
+    (``sph.rheology.yield_limited_stress``).
+    """
     mu = mat[MU]
     for i in prange(rho.shape[0]):
         if eos == EOS_IDEAL_GAS:
@@ -81,8 +89,12 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, P, cs, sigma, 
         cs[i] = c
         if strength:
             d = cbrt_D[i] * cbrt_D[i] * cbrt_D[i]
-            s0, s1, s2, s3, s4, s5 = damaged_stress(p, S[i, 0], S[i, 1], S[i, 2], S[i, 3],
-                                                    S[i, 4], S[i, 5], 1.0, d)
+            if damage_yield:
+                s0, s1, s2, s3, s4, s5 = yield_limited_stress(p, S[i, 0], S[i, 1], S[i, 2],
+                                                              S[i, 3], S[i, 4], S[i, 5], d)
+            else:
+                s0, s1, s2, s3, s4, s5 = damaged_stress(p, S[i, 0], S[i, 1], S[i, 2], S[i, 3],
+                                                        S[i, 4], S[i, 5], 1.0, d)
             sigma[i, 0] = s0
             sigma[i, 1] = s1
             sigma[i, 2] = s2
@@ -101,22 +113,42 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, P, cs, sigma, 
 
 
 @njit(parallel=True, cache=True)
-def apply_yield(S, u, mat, soften, radial_return):
-    """Plastic return S <- f S with the von Mises factor f (sph.rheology.von_mises_factor)."""
+def apply_yield(S, u, cbrt_D, mat, soften, radial_return, damage_yield):
+    """Plastic return S <- f S with the von Mises factor f (sph.rheology.von_mises_factor).
+
+    ``damage_yield``: the yield stress is (1 - D) Y (damage weakens the material's strength,
+    as in OpenSPH's von Mises rheology); otherwise Y, and damage acts on the stress instead.
+    """
     Y = mat[Y0]
     um = mat[U_MELT]
     for i in prange(S.shape[0]):
-        f = von_mises_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Y, u[i], um,
+        Yi = Y
+        if damage_yield:
+            c = cbrt_D[i]
+            Yi = Y * max(1.0 - c * c * c, 0.0)
+        f = von_mises_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Yi, u[i], um,
                              soften, radial_return)
         if f < 1.0:
             for k in range(6):
                 S[i, k] *= f
 
 
+@njit(parallel=True, cache=True)
+def shear_active(cbrt_D, u, mat, soften, active):
+    """active_i = 1 while particle i can carry deviatoric stress: D < 1 and, with thermal
+    softening, u < u_melt (its yield stress is not zero)."""
+    um = mat[U_MELT]
+    for i in prange(cbrt_D.shape[0]):
+        ok = cbrt_D[i] < 1.0
+        if soften and u[i] >= um:
+            ok = False
+        active[i] = 1 if ok else 0
+
+
 @njit(parallel=True, cache=True, fastmath=PAIR_FASTMATH, error_model="numpy")
 def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength, rotation,
-              correction, av_alpha, av_beta, av_eps, conductivity, drho, dh, du, dS, acc,
-              mu_max):
+              correction, av_alpha, av_beta, av_eps, conductivity, body, active, restrict,
+              corrected_work, drho, dh, du, dS, acc, mu_max):
     """The pair loop: Eqs. (5)-(11) for every particle in one pass over its neighbours.
 
     Per pair (r = x_i - x_j, h_ij = (h_i + h_j)/2, grad_i W_ij = F r): the velocity
@@ -129,6 +161,14 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
     du_i += sum_j m_j alpha_u v_u (u_i - u_j) / rho_ij dW_ij/dr with
     v_u = sqrt(|P_i - P_j| / rho_ij): energy-conserving, off by default (it lets a
     hot point explosion share its heat, see the Sedov test).
+
+    With ``restrict`` (``Numerics.sum_only_undamaged``) the deviatoric stress couples only
+    pairs of the same body (``body``) whose particles both still carry shear stress
+    (``active``, :func:`shear_active`): such pairs alone enter the velocity gradient of
+    Hooke's law, the moment matrix and the deviatoric part of the momentum and energy
+    equations, while pressure, artificial viscosity, continuity and dh/dt use every pair
+    (OpenSPH's SUM_ONLY_UNDAMAGED). The pair mask is symmetric, so momentum and energy
+    stay conserved to round-off.
     """
     mu = mat[MU]
     for i in prange(x.shape[0]):
@@ -144,6 +184,9 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
         ui = u[i]
         Pi = P[i]
         inv_rhoi = 1.0 / rhoi
+        bi = body[i]
+        act_i = active[i]
+        iso_i = (sigma[i, 0] + sigma[i, 1] + sigma[i, 2]) / 3.0
         t0 = sigma[i, 0] * inv_rhoi
         t1 = sigma[i, 1] * inv_rhoi
         t2 = sigma[i, 2] * inv_rhoi
@@ -171,6 +214,7 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
         a2 = 0.0
         heat = 0.0
         mumax = 0.0
+        div = 0.0
         for k in range(offsets[i], offsets[i + 1]):
             j = index[k]
             r0 = xi0 - x[j, 0]
@@ -190,33 +234,44 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
             q0 = fv * r0
             q1 = fv * r1
             q2 = fv * r2
-            g00 -= dv0 * q0
-            g01 -= dv0 * q1
-            g02 -= dv0 * q2
-            g10 -= dv1 * q0
-            g11 -= dv1 * q1
-            g12 -= dv1 * q2
-            g20 -= dv2 * q0
-            g21 -= dv2 * q1
-            g22 -= dv2 * q2
-            m00 -= r0 * q0
-            m11 -= r1 * q1
-            m22 -= r2 * q2
-            m01 -= r0 * q1
-            m02 -= r0 * q2
-            m12 -= r1 * q2
+            div -= dv0 * q0 + dv1 * q1 + dv2 * q2
+            coupled = (not restrict) or (bi == body[j] and act_i and active[j])
+            if coupled:
+                g00 -= dv0 * q0
+                g01 -= dv0 * q1
+                g02 -= dv0 * q2
+                g10 -= dv1 * q0
+                g11 -= dv1 * q1
+                g12 -= dv1 * q2
+                g20 -= dv2 * q0
+                g21 -= dv2 * q1
+                g22 -= dv2 * q2
+                m00 -= r0 * q0
+                m11 -= r1 * q1
+                m22 -= r2 * q2
+                m01 -= r0 * q1
+                m02 -= r0 * q2
+                m12 -= r1 * q2
             # --- forces: m_j grad W
             f = F * mj
             w0 = f * r0
             w1 = f * r1
             w2 = f * r2
-            # (sigma_i + sigma_j) / (rho_i rho_j)
-            s0 = t0 * inv_rhoj + sigma[j, 0] * inv_rhoj * inv_rhoi
-            s1 = t1 * inv_rhoj + sigma[j, 1] * inv_rhoj * inv_rhoi
-            s2 = t2 * inv_rhoj + sigma[j, 2] * inv_rhoj * inv_rhoi
-            s3 = t3 * inv_rhoj + sigma[j, 3] * inv_rhoj * inv_rhoi
-            s4 = t4 * inv_rhoj + sigma[j, 4] * inv_rhoj * inv_rhoi
-            s5 = t5 * inv_rhoj + sigma[j, 5] * inv_rhoj * inv_rhoi
+            # (sigma_i + sigma_j) / (rho_i rho_j); isotropic parts only between uncoupled pairs
+            if coupled:
+                s0 = t0 * inv_rhoj + sigma[j, 0] * inv_rhoj * inv_rhoi
+                s1 = t1 * inv_rhoj + sigma[j, 1] * inv_rhoj * inv_rhoi
+                s2 = t2 * inv_rhoj + sigma[j, 2] * inv_rhoj * inv_rhoi
+                s3 = t3 * inv_rhoj + sigma[j, 3] * inv_rhoj * inv_rhoi
+                s4 = t4 * inv_rhoj + sigma[j, 4] * inv_rhoj * inv_rhoi
+                s5 = t5 * inv_rhoj + sigma[j, 5] * inv_rhoj * inv_rhoi
+            else:
+                s0 = (iso_i + (sigma[j, 0] + sigma[j, 1] + sigma[j, 2]) / 3.0) * inv_rhoj * inv_rhoi
+                s1 = s0
+                s2 = s0
+                s3 = 0.0
+                s4 = 0.0
+                s5 = 0.0
             vr = dv0 * r0 + dv1 * r1 + dv2 * r2
             pi = 0.0
             if vr < 0.0:
@@ -238,10 +293,11 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
         acc[i, 1] = a1
         acc[i, 2] = a2
         mu_max[i] = mumax
-        div = g00 + g11 + g22
         drho[i] = -rhoi * div
         dh[i] = hi * div / 3.0
-        du[i] = heat + (sigma[i, 0] * g00 + sigma[i, 1] * g11 + sigma[i, 2] * g22
+        # sigma : G with the isotropic part on the divergence of all pairs (= tr G unrestricted)
+        du[i] = heat + (iso_i * div + (sigma[i, 0] - iso_i) * g00 + (sigma[i, 1] - iso_i) * g11
+                        + (sigma[i, 2] - iso_i) * g22
                         + sigma[i, 3] * (g01 + g10) + sigma[i, 4] * (g02 + g20)
                         + sigma[i, 5] * (g12 + g21)) * inv_rhoi
         if strength:
@@ -284,6 +340,11 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
             dS[i, 3] = d3
             dS[i, 4] = d4
             dS[i, 5] = d5
+            if corrected_work:
+                du[i] = heat + (iso_i * div + (sigma[i, 0] - iso_i) * l00
+                                + (sigma[i, 1] - iso_i) * l11 + (sigma[i, 2] - iso_i) * l22
+                                + sigma[i, 3] * (l01 + l10) + sigma[i, 4] * (l02 + l20)
+                                + sigma[i, 5] * (l12 + l21)) * inv_rhoi
         else:
             for c in range(6):
                 dS[i, c] = 0.0

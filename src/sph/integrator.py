@@ -127,8 +127,12 @@ def _correct_from(dt, q, qp, dq_old, dq_new):
 
 @njit(parallel=True, cache=True)
 def _step_criteria(h, csig, mu_max, rho, u, S, cbrt, drho, du, dS, dcbrt, courant, alpha, beta,
-                   k, floors, enabled, out):
-    """Per-particle dt of each criterion into out (5, N); inf where a criterion is inactive."""
+                   k, floors, enabled, skip_small, out):
+    """Per-particle dt of each criterion into out (5, N); inf where a criterion is inactive.
+
+    ``skip_small``: a quantity below twice its floor does not limit the step of its particle
+    (OpenSPH's derivative criterion); otherwise the floor only softens the ratio.
+    """
     inf = np.inf
     for i in prange(h.shape[0]):
         c = csig[i]
@@ -140,23 +144,27 @@ def _step_criteria(h, csig, mu_max, rho, u, S, cbrt, drho, du, dS, dcbrt, couran
         out[4, i] = inf
         if enabled[1]:
             d = abs(drho[i])
-            if d > 0.0:
-                out[1, i] = k * (abs(rho[i]) + floors[1]) / d
+            q = abs(rho[i])
+            if d > 0.0 and not (skip_small and q < 2.0 * floors[1]):
+                out[1, i] = k * (q + floors[1]) / d
         if enabled[2]:
             d = abs(du[i])
-            if d > 0.0:
-                out[2, i] = k * (abs(u[i]) + floors[2]) / d
+            q = abs(u[i])
+            if d > 0.0 and not (skip_small and q < 2.0 * floors[2]):
+                out[2, i] = k * (q + floors[2]) / d
         if enabled[3]:
             ss = (S[i, 0] ** 2 + S[i, 1] ** 2 + S[i, 2] ** 2
                   + 2.0 * (S[i, 3] ** 2 + S[i, 4] ** 2 + S[i, 5] ** 2))
             ds = (dS[i, 0] ** 2 + dS[i, 1] ** 2 + dS[i, 2] ** 2
                   + 2.0 * (dS[i, 3] ** 2 + dS[i, 4] ** 2 + dS[i, 5] ** 2))
-            if ds > 0.0:
-                out[3, i] = k * (math.sqrt(1.5 * ss) + floors[3]) / math.sqrt(1.5 * ds)
+            q = math.sqrt(1.5 * ss)
+            if ds > 0.0 and not (skip_small and q < 2.0 * floors[3]):
+                out[3, i] = k * (q + floors[3]) / math.sqrt(1.5 * ds)
         if enabled[4]:
             d = abs(dcbrt[i])
-            if d > 0.0:
-                out[4, i] = k * (cbrt[i] + floors[4]) / d
+            q = cbrt[i]
+            if d > 0.0 and not (skip_small and q < 2.0 * floors[4]):
+                out[4, i] = k * (q + floors[4]) / d
 
 
 @njit(parallel=True, cache=True)
@@ -332,6 +340,7 @@ class Solver:
         self._sigma = np.zeros((n, 6))
         self._csig = np.zeros(n)
         self._mu_max = np.zeros(n)
+        self._active = np.ones(n, dtype=np.uint8)
         self._dt_work = np.empty((5, n))
         self._search = NeighbourSearch()
         self._damage_mode = eq.damage_mode(self.numerics)
@@ -429,8 +438,8 @@ class Solver:
     def _stage_limits(self, s):
         """Plastic return of S and the damage cap, applied after every update of a state."""
         if self.physics.strength:
-            eq.apply_yield(s["S"], s["u"], self.mat, self.physics.yield_softening,
-                           self.physics.radial_return)
+            eq.apply_yield(s["S"], s["u"], s["cbrt"], self.mat, self.physics.yield_softening,
+                           self.physics.radial_return, self.physics.damaged_yield)
         if self.physics.fracture:
             mode, floor, _, _ = self._damage_mode
             eq.limit_damage(s["cbrt"], self._a["pid"], self.flaw_offsets, self.n_act_max, mode,
@@ -448,10 +457,14 @@ class Solver:
         self.pair_count = int(offsets[-1])
         self.last_neighbours = self.pair_count / self.n
         eq.particle_stress(rho, u, S, cbrt, self.mat, self._eos, ph.gamma, ph.strength,
-                           self._P, self._cs, self._sigma, self._csig)
+                           ph.damaged_yield, self._P, self._cs, self._sigma, self._csig)
+        restrict = ph.strength and num.sum_only_undamaged
+        if restrict:
+            eq.shear_active(cbrt, u, self.mat, ph.yield_softening, self._active)
         eq.pair_loop(x, v, a["m"], rho, h, self._cs, u, self._P, S, self._sigma, offsets, index,
                      self.mat, ph.strength, num.rotation_terms, num.strain_rate_correction,
                      num.av_alpha, num.av_beta, num.av_epsilon, num.av_conductivity,
+                     a["body"], self._active, restrict, num.corrected_stress_work,
                      d["drho"], d["dh"], d["du"], d["dS"], d["acc"], self._mu_max)
         for g in self.accelerations:
             g.add_acceleration(x, a["m"], h, d["acc"])
@@ -470,7 +483,7 @@ class Solver:
         _step_criteria(a["h"], self._csig, self._mu_max, a["rho"], a["u"], a["S"], a["cbrt"],
                        a["drho"], a["du"], a["dS"], a["dcbrt"], num.courant, num.av_alpha,
                        num.av_beta, num.derivative_factor, self._floors, self._enabled,
-                       self._dt_work)
+                       num.skip_small_values, self._dt_work)
         w = self._dt_work
         idx = np.argmin(w, axis=1)
         vals = w[np.arange(5), idx]
@@ -593,7 +606,8 @@ class Solver:
         sigma = np.empty((self.n, 6))
         csig = np.empty(self.n)
         eq.particle_stress(a["rho"], a["u"], a["S"], a["cbrt"], self.mat, self._eos,
-                           self.physics.gamma, self.physics.strength, P, cs, sigma, csig)
+                           self.physics.gamma, self.physics.strength, self.physics.damaged_yield,
+                           P, cs, sigma, csig)
         inv = np.empty(self.n, dtype=np.int64)
         inv[a["pid"]] = np.arange(self.n)
         return ParticleState(x=a["x"][inv], v=a["v"][inv], m=a["m"][inv], rho=a["rho"][inv],

@@ -95,6 +95,24 @@ def damaged_stress(P, s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, f, D):
 
 
 @njit(cache=True, fastmath=False)
+def yield_limited_stress(P, s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, D):
+    r"""Total stress when damage acts through the yield stress (OpenSPH's von Mises rheology)::
+
+        sigma = -(1 - D H(-P)) P 1 + S
+
+    S has already been returned onto the damaged yield surface sqrt(3 J2) <= (1 - D) Y
+    (``von_mises_factor`` with Y0 (1 - D)), so damage weakens the material's strength but
+    not its elastic stiffness, and a fully damaged particle carries no deviatoric stress.
+    """
+    if D < 0.0:
+        D = 0.0
+    elif D > 1.0:
+        D = 1.0
+    p_eff = P * (1.0 - D) if P < 0.0 else P
+    return (s_xx - p_eff, s_yy - p_eff, s_zz - p_eff, s_xy, s_xz, s_yz)
+
+
+@njit(cache=True, fastmath=False)
 def deviatoric_stress_rate(s_xx, s_yy, s_zz, s_xy, s_xz, s_yz,
                            e_xx, e_yy, e_zz, e_xy, e_xz, e_yz,
                            r_xy, r_xz, r_yz, mu, rotation):

@@ -1,0 +1,117 @@
+r"""Diagnostics of an SPH state before the hand-off: where the impact energy went and whether
+the ejecta can reaccumulate (issue "fragments that reaccumulate", docs/fragments.md).
+
+Two views, both on a :class:`~sph.state.ParticleState` (ours, or a reference such as
+OpenSPH's state of the same scene):
+
+* :func:`energy_partition`: the impact energy E_imp = m_imp v_imp^2 / 2 split into the
+  target's kinetic energy relative to its own centre of mass, the impactor's kinetic
+  energy (lab frame), and the internal energies of both bodies; the target mass moving
+  slower than the parent body's escape speed, and its median radial speed.
+* :func:`neighbour_binding`: for every pair of hand-off spheres (Eq. 12) that touch, the
+  relative speed over the pair's mutual escape speed sqrt(2 G (m_i + m_j) / (R_i + R_j)).
+  Touching pairs with a ratio below 1 are the seeds of fragments: they merge at the
+  hand-off and in the N-body phase. A state whose ejecta leave as single particles has
+  almost no bound touching pair outside the largest remnant.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .handoff import G_SI, sphere_radius
+from .state import IMPACTOR, TARGET
+
+
+def energy_partition(state, v_imp: float, G: float = G_SI) -> dict:
+    """Where the impact energy sits in ``state`` (module docstring); fractions of E_imp.
+
+    Returns ``target_ke`` (target kinetic energy about its centre of mass), ``impactor_ke``
+    (lab frame), ``target_u``, ``impactor_u``, ``total`` ((E_kin + U) / E_imp, 1 at contact
+    when the target is at rest), ``slow_fraction`` (target mass moving slower than
+    ``v_esc`` = sqrt(2 G M / R) relative to its centre of mass, M the total mass and R the
+    radius of the target's particle volume), ``radial_speed_median`` [m/s] (target, about
+    its centre of mass) and ``impactor_speed_median`` [m/s].
+    """
+    v_imp = float(v_imp)
+    if not (math.isfinite(v_imp) and v_imp > 0.0):
+        raise ValueError(f"v_imp must be a positive speed in m/s, got {v_imp!r}")
+    tgt = state.body == TARGET
+    imp = state.body == IMPACTOR
+    if not tgt.any() or not imp.any():
+        raise ValueError("state must hold target (body 0) and impactor (body 1) particles")
+    m = state.m
+    e_imp = 0.5 * m[imp].sum() * v_imp ** 2
+    mt = m[tgt].sum()
+    cm = (m[tgt, None] * state.x[tgt]).sum(0) / mt
+    vcm = (m[tgt, None] * state.v[tgt]).sum(0) / mt
+    dv = state.v[tgt] - vcm
+    dx = state.x[tgt] - cm
+    speed = np.linalg.norm(dv, axis=1)
+    r = np.linalg.norm(dx, axis=1)
+    vr = np.einsum("ij,ij->i", dv, dx) / np.maximum(r, 1e-300)
+    volume = (m[tgt] / state.rho[tgt]).sum()
+    radius = (3.0 * volume / (4.0 * math.pi)) ** (1.0 / 3.0)
+    v_esc = math.sqrt(2.0 * G * m.sum() / radius)
+    ke = 0.5 * (m * np.einsum("ij,ij->i", state.v, state.v))
+    return {
+        "target_ke": float(0.5 * (m[tgt] * speed ** 2).sum() / e_imp),
+        "impactor_ke": float(ke[imp].sum() / e_imp),
+        "target_u": float((m[tgt] * state.u[tgt]).sum() / e_imp),
+        "impactor_u": float((m[imp] * state.u[imp]).sum() / e_imp),
+        "total": float((ke.sum() + (m * state.u).sum()) / e_imp),
+        "slow_fraction": float(m[tgt][speed < v_esc].sum() / mt),
+        "v_esc": v_esc,
+        "radial_speed_median": float(np.median(vr)),
+        "impactor_speed_median": float(np.median(np.linalg.norm(state.v[imp], axis=1))),
+    }
+
+
+def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> dict:
+    """Relative speeds of touching hand-off spheres against their mutual escape speed.
+
+    Spheres have R = (3 m / 4 pi rho)^(1/3) (Eq. 12); a pair touches when its distance is
+    below R_i + R_j. ``exclude_largest`` [m/s] > 0 leaves out the particles slower than that
+    relative to the mass-weighted median velocity (the slow core that becomes the largest
+    remnant), so that the statistic describes the ejecta.
+
+    Returns ``pairs`` (touching pairs counted), ``bound_fraction`` (share with v_rel < v_esc),
+    ``ratio_median`` and ``ratio_q25`` (quantiles of v_rel / v_esc) and ``bound_per_particle``
+    (bound touching pairs per particle considered).
+    """
+    r = sphere_radius(state.m, state.rho)
+    keep = np.ones(state.n, dtype=bool)
+    if exclude_largest > 0.0:
+        w = state.m / state.m.sum()
+        vmed = np.array([_weighted_median(state.v[:, c], w) for c in range(3)])
+        keep = np.linalg.norm(state.v - vmed, axis=1) >= exclude_largest
+    idx = np.flatnonzero(keep)
+    if idx.size < 2:
+        return {"pairs": 0, "bound_fraction": float("nan"), "ratio_median": float("nan"),
+                "ratio_q25": float("nan"), "bound_per_particle": 0.0, "particles": int(idx.size)}
+    x = state.x[idx]
+    tree = cKDTree(x)
+    pairs = tree.query_pairs(2.0 * float(r[idx].max()), output_type="ndarray")
+    i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
+    d = np.linalg.norm(state.x[i] - state.x[j], axis=1)
+    touch = d < r[i] + r[j]
+    i, j = i[touch], j[touch]
+    vrel = np.linalg.norm(state.v[i] - state.v[j], axis=1)
+    vesc = np.sqrt(2.0 * G * (state.m[i] + state.m[j]) / (r[i] + r[j]))
+    ratio = vrel / vesc
+    n = int(ratio.size)
+    if n == 0:
+        return {"pairs": 0, "bound_fraction": 0.0, "ratio_median": float("nan"),
+                "ratio_q25": float("nan"), "bound_per_particle": 0.0, "particles": int(idx.size)}
+    bound = int((ratio < 1.0).sum())
+    return {"pairs": n, "bound_fraction": bound / n, "ratio_median": float(np.median(ratio)),
+            "ratio_q25": float(np.quantile(ratio, 0.25)),
+            "bound_per_particle": bound / idx.size, "particles": int(idx.size)}
+
+
+def _weighted_median(values, weights):
+    order = np.argsort(values)
+    c = np.cumsum(weights[order])
+    return float(values[order][np.searchsorted(c, 0.5 * c[-1])])
