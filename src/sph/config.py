@@ -13,7 +13,10 @@ configuration (tables ``[scene]``, ``[material]``, ``[physics]``, ``[numerics]``
 only the values that differ from the defaults. Every output file stores this TOML.
 
 Defaults follow the paper (Table 1, Section 3): basalt, D_pb = 10 km, 5 km/s,
-45 deg, 1e5 target particles, C = 1, alpha_AV = 1.5, beta_AV = 3, t_handoff = 10 s.
+45 deg, 1e5 target particles, C = 1, alpha_AV = 1.5, beta_AV = 3, t_handoff = 10 s. The
+rheology of damaged material follows OpenSPH (damaged yield stress, stress sums over undamaged
+pairs of one body, damage radius 2h), whose state reaccumulates into the paper's fragments;
+docs/fragments.md gives the evidence and the previous values.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ EOS_CHOICES = ("tillotson", "ideal_gas")
 RATE_LAWS = ("cbrt_n", "independent", "linear_n")
 CRACK_SPEEDS = ("longitudinal", "longitudinal_local", "eos")
 DAMAGE_RADII = ("volume", "h", "2h")
+LATTICES = ("random", "aligned")
 CRITERIA = ("courant", "density", "energy", "stress", "damage")
 
 
@@ -63,6 +67,9 @@ class Scene:
     ``qd_star_law`` at D_pb (via :func:`fits.projectile_diameter`). ``phi`` [deg] is
     the impact angle from the surface normal, in [0, 90). ``n_impactor`` None gives
     the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3).
+    ``lattice``: "random" (default) turns the target's and the impactor's HCP lattices by
+    rotations drawn from the run's seed; "aligned" keeps them on the axes
+    (:func:`sph.initial.lattice_rotations` says why).
     """
 
     D_pb: float = 10e3
@@ -75,6 +82,7 @@ class Scene:
     n_impactor: int | None = None
     impactor_min_particles: int = 100
     qd_star_law: str = "benz_asphaug_1999"
+    lattice: str = "random"
 
     def __post_init__(self):
         _set(self, "D_pb", float(positive(self.D_pb, "m", "scene.D_pb")))
@@ -94,6 +102,7 @@ class Scene:
             _set(self, "n_impactor", _int(self.n_impactor, "scene.n_impactor", 1))
         _set(self, "impactor_min_particles",
              _int(self.impactor_min_particles, "scene.impactor_min_particles", 1))
+        _choice(self.lattice, "scene.lattice", LATTICES)
         if self.q_ratio is not None or self.q_eff_ratio is not None:
             from fits.energy import QD_LAWS
             if isinstance(self.qd_star_law, str) and self.qd_star_law not in QD_LAWS:
@@ -127,9 +136,10 @@ class Physics:
     with von Mises yielding; off = a fluid. ``fracture``: Grady-Kipp damage (needs
     ``strength``). ``yield_softening``: Y = Y0 (1 - u/u_melt) instead of the paper's
     constant Y0. ``radial_return``: f = min(Y/sqrt(3 J2), 1) instead of the paper's
-    f = min(Y^2/(3 J2), 1). ``damaged_yield``: damage lowers the yield stress to (1 - D) Y
-    and the stress is sigma = -(1 - D H(-P)) P 1 + S (OpenSPH's von Mises rheology) instead
-    of the paper's sigma = -(1 - D H(-P)) P 1 + (1 - D) S with the undamaged Y.
+    f = min(Y^2/(3 J2), 1). ``damaged_yield`` (default true): damage lowers the yield stress
+    to (1 - D) Y and the stress is sigma = -(1 - D H(-P)) P 1 + S (OpenSPH's von Mises
+    rheology); false gives the paper's sigma = -(1 - D H(-P)) P 1 + (1 - D) f S with the
+    undamaged Y, whose state does not reaccumulate into fragments (docs/fragments.md).
     """
 
     eos: str = "tillotson"
@@ -138,7 +148,7 @@ class Physics:
     fracture: bool = True
     yield_softening: bool = False
     radial_return: bool = False
-    damaged_yield: bool = False
+    damaged_yield: bool = True
 
     def __post_init__(self):
         _choice(self.eos, "physics.eos", EOS_CHOICES)
@@ -190,7 +200,7 @@ class Numerics:
     for linear velocity fields, also at free surfaces). Damage: ``damage_rate_law``
     ("cbrt_n": n_a^(1/3) c_g/R_s, "independent", "linear_n"), ``damage_cap_activated``
     (D <= n_a/n_flaws), ``crack_speed`` (which sound speed c_g = 0.4 c uses),
-    ``damage_radius`` (R_s: particle "volume" radius, "h" or "2h"), ``damage_limit``
+    ``damage_radius`` (R_s: "2h" (default, OpenSPH), the particle's "volume" radius or "h"), ``damage_limit``
     (None, or the Appendix C floor on 1 - D, e.g. 1e-12). ``cell_factor``: neighbour
     cell side in units of the median h. ``neighbour_skin``: the neighbour list holds
     pairs within (1 + skin)(h_i + h_j) and is rebuilt only when a particle has moved
@@ -220,12 +230,12 @@ class Numerics:
     damage_rate_law: str = "cbrt_n"
     damage_cap_activated: bool = True
     crack_speed: str = "longitudinal"
-    damage_radius: str = "volume"
+    damage_radius: str = "2h"
     damage_limit: float | None = None
     cell_factor: float = 1.0
     neighbour_skin: float = 0.1
-    sum_only_undamaged: bool = False
-    skip_small_values: bool = False
+    sum_only_undamaged: bool = True
+    skip_small_values: bool = True
     corrected_stress_work: bool = False
 
     def __post_init__(self):

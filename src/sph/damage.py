@@ -42,7 +42,9 @@ alternatives are switches (the ``mode`` bit field of :func:`damage_rate`):
 
 R_s is the radius of the volume a particle represents, R_s = (3 m / (4 pi rho))^(1/3)
 (:func:`damage_radius`), the radius of Grady & Kipp's volume. miluphcuda uses h, OpenSPH
-2h (its kernel radius); any of them can be passed.
+2h (its kernel radius); any of them can be passed. The solver's default is 2h
+(``Numerics.damage_radius``): with the volume radius damage grows 3.9x faster and the
+benchmark scene's ejecta do not form fragments (docs/fragments.md).
 
 D never exceeds 1, never decreases, and does not grow without tension (eps <= 0 or no
 active flaw).

@@ -5,10 +5,11 @@ particles; every particle writes only its own row (no races, no atomics), so eac
 pair is visited twice (once from each side). Per evaluation:
 
 1. :func:`particle_stress` (particle-local): EOS pressure and sound speed, the
-   damaged total stress sigma = -(1 - D H(-P)) P 1 + (1 - D) S (``sph.rheology.
-   damaged_stress``; the von Mises factor f has already been applied to the stored
-   S by :func:`apply_yield`, the plastic return of each integration stage), and the
-   signal speed used by the Courant criterion.
+   damaged total stress, and the signal speed used by the Courant criterion. With
+   ``Physics.damaged_yield`` (default) sigma = -(1 - D H(-P)) P 1 + S, S returned onto the
+   damaged yield surface (1 - D) Y by :func:`apply_yield`, the plastic return of each
+   integration stage (``sph.rheology.yield_limited_stress``); otherwise the paper's
+   sigma = -(1 - D H(-P)) P 1 + (1 - D) f S with the undamaged Y (``damaged_stress``).
 2. kinematics (in :func:`pair_loop`): the velocity gradient
    G_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij. From it:
 

@@ -6,7 +6,8 @@ r"""The fragmentation phase of one impact: set-up, run to t_handoff, snapshots, 
                 snapshot_path="impact.h5")
 
 Set-up (:func:`prepare`): the target and impactor of the scene as HCP lattice
-spheres (:func:`sph.initial.impact_scene`), Weibull flaws drawn per body with the
+spheres (:func:`sph.initial.impact_scene`; with ``Scene.lattice = "random"`` each lattice
+turned by a rotation drawn from the seed), Weibull flaws drawn per body with the
 configuration's seed (target first, then impactor, each with its own volume; Benz
 & Asphaug 1994), everything at rho0, u = 0, S = 0, D = 0.
 
@@ -67,12 +68,14 @@ def _flaws_for(state: ParticleState, config: FragmentationConfig, d_proj: float)
 
 def prepare(config: FragmentationConfig):
     """``(state, flaws, d_proj)`` of the scene at t = 0 (module docstring)."""
-    from .initial import impact_scene
+    from .initial import impact_scene, lattice_rotations
 
     sc = config.scene
     d_proj = sc.projectile_diameter(config.material.density)
+    rotations = lattice_rotations(config.seed) if sc.lattice == "random" else None
     state = impact_scene(sc.D_pb, d_proj, sc.v_imp, sc.phi, sc.n_target, sc.n_impactor,
-                         config.material.density, config.numerics.eta, sc.impactor_min_particles)
+                         config.material.density, config.numerics.eta, sc.impactor_min_particles,
+                         rotations=rotations)
     flaws = _flaws_for(state, config, d_proj) if config.physics.fracture else None
     return state, flaws, d_proj
 

@@ -17,6 +17,9 @@ target's centre, touching the target (see :func:`impact_scene`), moving with vel
 the angle phi with the velocity, i.e. phi is the impact angle measured from the
 surface normal (phi = 0 head-on), as in the paper.
 
+Lattice orientation: aligned with the axes, or (the default of ``Scene.lattice``) turned
+by a random rotation drawn from the run's seed (:func:`lattice_rotations`).
+
 Impactor resolution (Table 1: 100-630 particles with 1e5 in the target): the
 paper's numbers are N_imp = max(100, N_target (d / D_pb)^3), i.e. the target's
 particle size for the largest impactor (d = 1.848 km gives 631) and at least 100
@@ -105,10 +108,13 @@ def smoothing_length(m, rho, eta: float):
 
 
 def lattice_body(n: int, diameter: float, density: float, eta: float, *, body: int = TARGET,
-                 centre=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0)) -> ParticleState:
-    """A homogeneous sphere of about ``n`` particles at ``centre`` moving with ``velocity``."""
+                 centre=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), rotation=None) -> ParticleState:
+    """A homogeneous sphere of about ``n`` particles at ``centre`` moving with ``velocity``;
+    ``rotation`` (3x3) turns the lattice about the sphere's centre (same count)."""
     radius = 0.5 * diameter
     pts, _ = hcp_sphere(n, radius)
+    if rotation is not None:
+        pts = pts @ np.asarray(rotation, dtype=np.float64).T
     count = pts.shape[0]
     volume = 4.0 / 3.0 * math.pi * radius ** 3
     s = ParticleState.empty(count)
@@ -128,19 +134,22 @@ def impactor_particles(n_target: int, D_pb: float, d_proj: float, minimum: int =
 
 def impact_scene(D_pb: float, d_proj: float, v_imp: float, phi_deg: float, n_target: int,
                  n_impactor: int | None, density: float, eta: float,
-                 impactor_min_particles: int = 100) -> ParticleState:
+                 impactor_min_particles: int = 100, rotations=None) -> ParticleState:
     """Target (body 0, at rest) and impactor (body 1) just before contact.
 
     The impactor is placed along the line of centres (module docstring) so that the
     outermost target and impactor particles are the mean of the two lattice spacings
     apart, as if the lattices continued across the contact: the bodies touch.
+    ``rotations``: None (lattices aligned with the axes) or a pair of 3x3 rotations of the
+    target's and the impactor's lattice (:func:`lattice_rotations`).
     """
-    target = lattice_body(n_target, D_pb, density, eta, body=TARGET)
+    rot_t, rot_p = rotations if rotations is not None else (None, None)
+    target = lattice_body(n_target, D_pb, density, eta, body=TARGET, rotation=rot_t)
     if n_impactor is None:
         n_impactor = impactor_particles(target.n, D_pb, d_proj, impactor_min_particles)
     unit = np.array([math.cos(math.radians(phi_deg)), math.sin(math.radians(phi_deg)), 0.0])
     # surface gaps: lattice points lie inside their spheres; close the gap to one spacing
-    proj = lattice_body(n_impactor, d_proj, density, eta, body=IMPACTOR)
+    proj = lattice_body(n_impactor, d_proj, density, eta, body=IMPACTOR, rotation=rot_p)
     t_extent = float((target.x @ unit).max())
     p_extent = float((-(proj.x @ unit)).max())
     spacing_t = float(np.cbrt(_SQRT2 * target.m[0] / density))
@@ -149,3 +158,20 @@ def impact_scene(D_pb: float, d_proj: float, v_imp: float, phi_deg: float, n_tar
     proj.x[:] += centre
     proj.v[:] = [-v_imp, 0.0, 0.0]
     return ParticleState.concatenate([target, proj])
+
+
+def lattice_rotations(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two uniformly random rotations (target, impactor) drawn from ``seed``.
+
+    An axis-aligned lattice puts the impact plane (z = 0) on a mirror plane of the target's
+    lattice and sends the impactor along a close-packed row: a special contact whose coupling
+    at N = 1e4 was the lowest of the lattices tried (target kinetic energy 0.054 of the impact
+    energy at 1 s, against 0.08-0.12 for other spacings and offsets; docs/fragments.md). A
+    random orientation makes that discretisation effect a seed-to-seed scatter instead of a
+    bias.
+    """
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng([int(seed), 0x1A77])
+    r = Rotation.random(2, random_state=rng).as_matrix()
+    return r[0], r[1]

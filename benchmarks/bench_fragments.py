@@ -1,0 +1,229 @@
+"""Our SPH against OpenSPH's reference states of the benchmark scene (docs/fragments.md).
+
+    python benchmarks/bench_fragments.py window  [--legacy] [--set physics.x=v ...]
+    python benchmarks/bench_fragments.py chain   [--legacy] [--from 1.0|3.0] [--out DIR]
+    python benchmarks/bench_fragments.py own     [--legacy] [-n 10000] [--out DIR]
+    python benchmarks/bench_fragments.py contact [--legacy] [--target ours|opensph]
+        [--impactor ours|opensph] [--spacing A] [--offset X,Y,Z] [--rotation-seed N]
+
+``window``: our solver from OpenSPH's state at 0.62 s after contact (its file t = 1.0 s) to
+2.62 s (its t = 3.0 s); prints the energy partition, the slow mass and the neighbour binding
+of both states side by side, with the cost (wall time, steps, particle-steps/s).
+``chain``: the same start run to OpenSPH's hand-off time (10.39 s), then our hand-off,
+reaccumulation (paper preset) and catalog; prints M_lr/M_pb, M_lf/M_pb, q and the fragments
+of >= 8 particles next to Eqs. (21)-(24) and to OpenSPH's own state through the same N-body code.
+``own``: the whole chain from our own set-up of the scene (``breakups impact`` with the scene's
+numbers). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
+t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
+(X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
+volume-radius damage growth, activated-fraction cap, all pairs in the stress sums); ``--set``
+changes single configuration keys. Data are found in ``../shared/data`` or
+``$BREAKUPS_SHARED_DATA``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+REF = "opensph_reference/opensph_1e4_d1km_5kms_45deg_t{}s.h5"
+#: the keys the fragment-formation issue changed from their earlier defaults
+LEGACY = {"physics": {"damaged_yield": False, "yield_softening": False, "radial_return": False},
+          "numerics": {"damage_radius": "volume", "damage_cap_activated": True,
+                       "sum_only_undamaged": False, "rotation_terms": True,
+                       "skip_small_values": False}}
+
+
+def data(rel: str) -> Path:
+    root = Path(os.environ.get("BREAKUPS_SHARED_DATA", ROOT.parent / "shared" / "data"))
+    p = root / rel
+    if not p.is_file():
+        sys.exit(f"bench_fragments: reference file {p} not found (set BREAKUPS_SHARED_DATA)")
+    return p
+
+
+def config(args, scene=None):
+    from sph.config import FragmentationConfig
+
+    doc = {"scene": scene or {"d_proj": 1e3, "v_imp": 5e3, "phi": 45.0, "n_target": 10_000}}
+    if args.legacy:
+        for t, kv in LEGACY.items():
+            doc.setdefault(t, {}).update(kv)
+    for item in args.set:
+        key, value = item.split("=", 1)
+        table, name = key.split(".")
+        doc.setdefault(table, {})[name] = json.loads(value)
+    return doc, FragmentationConfig.from_dict(doc)
+
+
+def describe(label, state):
+    from sph.diagnostics import energy_partition, neighbour_binding
+
+    e = energy_partition(state, 5e3)
+    b = neighbour_binding(state)
+    print(f"{label:24s} {e['target_ke']:9.3f} {e['impactor_ke']:11.3f} {e['target_u']:8.3f} "
+          f"{e['total']:6.3f} {e['slow_fraction']:6.3f} {e['radial_speed_median']:8.2f} "
+          f"{b['ratio_median']:8.2f} {b['bound_fraction']:7.3f}")
+
+
+HEADER = (f"{'state':24s} {'target KE':>9s} {'impactor KE':>11s} {'target U':>8s} {'E/E_imp':>6s} "
+          f"{'slow':>6s} {'v_r med':>8s} {'v/v_esc':>8s} {'bound':>7s}")
+
+
+def run_from(args, start_file, t_end, out=None):
+    from sph.fragmentation import _flaws_for
+    from sph.integrator import Solver
+    from sph.snapshots import read_snapshot, write_snapshot
+
+    _, cfg = config(args)
+    start = read_snapshot(data(start_file), groups=False).state
+    s = Solver(start, cfg.material, cfg.physics, cfg.numerics, flaws=_flaws_for(start, cfg, 1e3))
+    t0 = time.perf_counter()
+    previous = None
+    if t_end > 8.0 > s.t:
+        s.run(8.0)
+        previous = s.state()
+    s.run(t_end)
+    wall = time.perf_counter() - t0
+    print(f"# our solver from {start_file} (t = {start.t:.2f} s) to {t_end} s: {s.step_count} steps, "
+          f"{wall:.1f} s wall, {s.n * s.step_count / wall:.3g} particle-steps/s, energy "
+          f"{s.total_energy() / s.energy0 - 1:+.2e} relative to the start")
+    state = s.state()
+    if out:
+        write_snapshot(Path(out) / "state.h5", state, cfg)
+    return state, previous
+
+
+def cmd_window(args):
+    from sph.snapshots import read_snapshot
+
+    ours, _ = run_from(args, REF.format("1.0"), 3.005)
+    print(HEADER)
+    describe("OpenSPH t = 1.0 (start)", read_snapshot(data(REF.format("1.0")), groups=False).state)
+    describe("OpenSPH t = 3.0", read_snapshot(data(REF.format("3.0")), groups=False).state)
+    describe("ours, same time", ours)
+
+
+def catalog_of(state, previous, out):
+    from sph.pipeline import ImpactConfig, run_impact
+
+    run = run_impact(ImpactConfig(), out, state=state, previous=previous, progress=False,
+                     log=lambda m: None)
+    cat = run.catalog
+    s = cat.summary()
+    n8 = int((np.asarray(cat.n_particles) >= 8).sum())
+    return s, n8, run.timings
+
+
+def report(label, s, n8, timings):
+    print(f"{label}: M_lr/M_pb = {s['M_lr/M_pb']:.3f} (Eq. 23: 0.38), M_lf/M_pb = "
+          f"{s['M_lf/M_pb']:.4f} (Eq. 24: 0.025), q = {s['q']:.2f} (Eq. 21: -2.59), "
+          f"{s['n_fragments']} fragments, {n8} of >= 8 particles; wall "
+          + ", ".join(f"{k} {v:.0f} s" for k, v in timings.items()))
+
+
+def cmd_chain(args):
+    out = Path(args.out)
+    state, previous = run_from(args, REF.format(args.start), 10.39)
+    s, n8, tm = catalog_of(state, previous, out / "ours")
+    report(f"ours from OpenSPH t = {args.start}", s, n8, tm)
+
+
+def cmd_own(args):
+    from sph.fragmentation import FragmentationRun
+
+    _, cfg = config(args, {"d_proj": 1e3, "v_imp": 5e3, "phi": 45.0, "n_target": args.n})
+    cfg = cfg.replace(output_times=(8.0,))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = FragmentationRun(cfg, snapshot_path=out / "impact.h5", resume=True)
+    t0 = time.perf_counter()
+    state = run.run(progress=False)
+    wall = time.perf_counter() - t0
+    s_ = run.solver
+    print(f"# our SPH, N = {state.n}: {s_.step_count} steps, {wall:.0f} s wall, "
+          f"{state.n * run.steps_run / max(wall, 1e-9):.3g} particle-steps/s")
+    from sph.snapshots import read_snapshot
+
+    previous = read_snapshot(run.paths.snapshot(8.0), groups=False).state
+    print(HEADER)
+    describe("ours at 10 s", state)
+    s, n8, tm = catalog_of(state, previous, out / "chain")
+    report("ours", s, n8, tm)
+
+
+def cmd_contact(args):
+    import math
+
+    from sph.fragmentation import _flaws_for, prepare
+    from sph.initial import hcp_lattice, lattice_rotations, smoothing_length
+    from sph.integrator import Solver
+    from sph.snapshots import read_snapshot
+    from sph.state import ParticleState
+
+    doc, cfg = config(args)
+    cfg = cfg.replace(scene=cfg.scene.__class__(**{**doc["scene"], "lattice": "aligned"}))
+    ours, _, _ = prepare(cfg)
+    ref = read_snapshot(data(REF.format("0.0")), groups=False).state
+
+    def body(st, b):
+        part = st.take(np.flatnonzero(st.body == b))
+        part.t = 0.0
+        return part
+
+    if args.spacing:
+        R, a = 0.5 * cfg.scene.D_pb, args.spacing
+        off = np.array([float(c) for c in args.offset.split(",")])
+        pts = hcp_lattice(R + 2 * a, a) + off
+        pts = pts[np.einsum("ij,ij->i", pts, pts) <= R * R]
+        target = ParticleState.empty(pts.shape[0])
+        target.x[:] = pts
+        target.rho[:] = cfg.material.density
+        target.m[:] = cfg.material.density * 4.0 / 3.0 * math.pi * R ** 3 / pts.shape[0]
+        target.h[:] = smoothing_length(target.m, target.rho, cfg.numerics.eta)
+    else:
+        target = body(ours if args.target == "ours" else ref, 0)
+    if args.rotation_seed is not None:
+        target.x[:] = target.x @ lattice_rotations(args.rotation_seed)[0].T
+    imp = body(ours if args.impactor == "ours" else ref, 1)
+    imp.x[:] += ref.x[ref.body == 1].mean(0) - imp.x.mean(0)
+    state = ParticleState.concatenate([target, imp])
+    s = Solver(state, cfg.material, cfg.physics, cfg.numerics, flaws=_flaws_for(state, cfg, 1e3))
+    t0 = time.perf_counter()
+    s.run(1.0)
+    print(f"# contact phase: target {target.n} particles, impactor {imp.n}; {s.step_count} steps, "
+          f"{time.perf_counter() - t0:.1f} s wall; energy {s.total_energy() / s.energy0 - 1:+.1e}")
+    print(HEADER)
+    describe("OpenSPH t = 1.0", read_snapshot(data(REF.format("1.0")), groups=False).state)
+    describe("ours, same time", s.state())
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("command", choices=("window", "chain", "own", "contact"))
+    p.add_argument("--legacy", action="store_true", help="the previous rheology defaults")
+    p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=JSON")
+    p.add_argument("--from", dest="start", default="1.0", choices=("1.0", "3.0"))
+    p.add_argument("-n", type=int, default=10_000)
+    p.add_argument("--out", default="/tmp/bench_fragments")
+    p.add_argument("--target", default="ours", choices=("ours", "opensph"))
+    p.add_argument("--impactor", default="ours", choices=("ours", "opensph"))
+    p.add_argument("--spacing", type=float, default=None, help="HCP target of this spacing [m]")
+    p.add_argument("--offset", default="0,0,0", help="lattice shift X,Y,Z [m] (with --spacing)")
+    p.add_argument("--rotation-seed", type=int, default=None)
+    args = p.parse_args(argv)
+    {"window": cmd_window, "chain": cmd_chain, "own": cmd_own,
+     "contact": cmd_contact}[args.command](args)
+
+
+if __name__ == "__main__":
+    main()
