@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 
-DEFAULT_N = 1000
+#: 1e4: the default scene then forms multi-particle fragments with a fitted
+#: q (N = 1000 gives M_lr/M_pb = 0.77, 317 single-particle bodies; docs/fragments.md).
+DEFAULT_N = 10_000
 
 
 def register(subparsers) -> None:
