@@ -69,12 +69,16 @@ def test_largest_remnant_criterion():
     assert largest_remnant_exists([20.0, 9.0, 8.0], [8.0, 0.7, 0.5], 30.0)
 
 
-def _catalog(mass, velocity, settings=CatalogSettings(), total=None):
+def _catalog(mass, velocity, settings=CatalogSettings(), total=None, n_particles=None):
+    """A catalog of spheres of 2700 kg/m^3; by default the lightest body is one particle and the
+    others hold mass / (lightest mass) particles."""
     mass = np.asarray(mass, float)
     n = mass.size
+    if n_particles is None:
+        n_particles = np.maximum(np.rint(mass / mass.min()), 1).astype(np.int64)
     d = 2 * np.cbrt(3 * mass / (4 * np.pi * 2700.0))
     return Catalog(mass=mass, diameter=d, position=np.zeros((n, 3)), velocity=np.asarray(velocity, float),
-                   n_particles=np.ones(n, int), n_target_particles=np.ones(n, int),
+                   n_particles=np.asarray(n_particles), n_target_particles=np.asarray(n_particles),
                    n_impactor_particles=np.zeros(n, int), mass_target=mass, mass_impactor=0 * mass,
                    escaped=np.zeros(n, bool), t_escape=np.full(n, np.nan), total_mass=total or mass.sum(),
                    target_mass=total or mass.sum(), impactor_mass=0.0, vapour_mass=0.0, settings=settings)
@@ -163,3 +167,17 @@ def test_plots_are_written(run, tmp_path):
     assert [p.name for p in paths] == ["c_sfd.png", "c_speeds.png", "c_angles.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
+
+
+def test_fit_window_starts_at_eight_mean_particles_despite_light_impactor_particles():
+    # a largest remnant of 1000 particles, 50 single target particles and 200 single impactor
+    # particles 20x lighter: the resolution limit is 8 mean particles, above a single target
+    # particle (a median over fragments would pick the impactor particle and fit single particles)
+    m = 1e11
+    mass = np.array([1000 * m] + [m] * 50 + [m / 20] * 200)
+    n = np.array([1000] + [1] * 250)
+    cat = _catalog(mass, np.zeros((mass.size, 3)), n_particles=n)
+    mean = mass.sum() / n.sum()
+    d_min, d_max = cat.fit_window()
+    assert d_min == pytest.approx(2 * np.cbrt(3 * 8 * mean / (4 * np.pi * 2700.0)), rel=1e-9)
+    assert d_min > cat.diameter[1] and d_max == pytest.approx(cat.diameter[1])

@@ -307,9 +307,13 @@ class Catalog:
         return cumulative(d)
 
     def fit_window(self) -> tuple[float, float]:
-        """(d_min, d_max) [m] of the SFD fits: fit_min_particles particles to the largest fragment."""
-        n = np.maximum(self.n_particles, 1)
-        per_particle = float(np.median(self.mass / n)) if self.n_fragments else 0.0
+        """(d_min, d_max) [m] of the SFD fits: fit_min_particles particles to the largest fragment.
+
+        A particle's mass is the mean over all particles (total mass over particle count): with
+        lighter impactor particles among the ejecta, a median over fragments would put d_min
+        below a single target particle and fit the spray of single particles."""
+        per_particle = (float(self.mass.sum() / np.maximum(self.n_particles, 1).sum())
+                        if self.n_fragments else 0.0)
         rho = float(self.mass.sum() / (np.pi / 6.0 * np.sum(self.diameter ** 3))) if self.n_fragments else 1.0
         d_min = (6.0 * self.settings.fit_min_particles * per_particle / (np.pi * rho)) ** (1.0 / 3.0)
         k = 1 if self.largest_remnant_exists else 0
