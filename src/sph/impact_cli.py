@@ -73,17 +73,17 @@ def build_config(args):
                                        output_times=(0.8 * args.t_handoff,))
         re = fast_reaccumulation() if args.preset == "fast" else paper_reaccumulation()
         cfg = ImpactConfig(fragmentation=frag, reaccumulation=re)
-    changes = {}
+    changes, outer = {}, {}
     if args.dt is not None:
         changes["dt"] = args.dt
     if args.n_steps is not None:
         changes["n_steps"] = args.n_steps
-    if args.contact_rule is not None:
+    if args.contact_rule is not None:  # both stages at once: ImpactConfig checks that they agree
         changes["contact_rule"] = args.contact_rule
-        cfg = dataclasses.replace(cfg, handoff=dataclasses.replace(cfg.handoff, contact_rule=args.contact_rule))
+        outer["handoff"] = dataclasses.replace(cfg.handoff, contact_rule=args.contact_rule)
     if changes:
-        cfg = dataclasses.replace(cfg, reaccumulation=dataclasses.replace(cfg.reaccumulation, **changes))
-    return cfg
+        outer["reaccumulation"] = dataclasses.replace(cfg.reaccumulation, **changes)
+    return dataclasses.replace(cfg, **outer) if outer else cfg
 
 
 def run(args) -> int:
