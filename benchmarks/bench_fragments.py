@@ -2,7 +2,8 @@
 
     python benchmarks/bench_fragments.py window  [--legacy] [--set physics.x=v ...]
     python benchmarks/bench_fragments.py chain   [--legacy] [--from 1.0|3.0] [--out DIR]
-    python benchmarks/bench_fragments.py own     [--legacy] [-n 10000] [--out DIR]
+    python benchmarks/bench_fragments.py own     [--legacy] [-n 10000] [--seed 0] [--out DIR]
+    python benchmarks/bench_fragments.py compare [--seeds 0,1,2] [--out DIR]
     python benchmarks/bench_fragments.py contact [--legacy] [--target ours|opensph]
         [--impactor ours|opensph] [--spacing A] [--offset X,Y,Z] [--rotation-seed N]
 
@@ -13,7 +14,8 @@ of both states side by side, with the cost (wall time, steps, particle-steps/s).
 reaccumulation (paper preset) and catalog; prints M_lr/M_pb, M_lf/M_pb, q and the fragments
 of >= 8 particles next to Eqs. (21)-(24) and to OpenSPH's own state through the same N-body code.
 ``own``: the whole chain from our own set-up of the scene (``breakups impact`` with the scene's
-numbers). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+numbers). ``compare``: OpenSPH's hand-off state and ours (one run per seed) through the same
+N-body code, with the issue's agreement test per seed. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -138,27 +140,53 @@ def cmd_chain(args):
     report(f"ours from OpenSPH t = {args.start}", s, n8, tm)
 
 
-def cmd_own(args):
+def own_chain(args, seed, out):
+    """Our SPH of the benchmark scene from our own set-up (seed ``seed``), then the chain."""
     from sph.fragmentation import FragmentationRun
+    from sph.snapshots import read_snapshot
 
     _, cfg = config(args, {"d_proj": 1e3, "v_imp": 5e3, "phi": 45.0, "n_target": args.n})
-    cfg = cfg.replace(output_times=(8.0,))
-    out = Path(args.out)
+    cfg = cfg.replace(output_times=(8.0,), seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     run = FragmentationRun(cfg, snapshot_path=out / "impact.h5", resume=True)
     t0 = time.perf_counter()
     state = run.run(progress=False)
     wall = time.perf_counter() - t0
-    s_ = run.solver
-    print(f"# our SPH, N = {state.n}: {s_.step_count} steps, {wall:.0f} s wall, "
+    print(f"# our SPH, N = {state.n}, seed {seed}: {run.solver.step_count} steps, {wall:.0f} s wall, "
           f"{state.n * run.steps_run / max(wall, 1e-9):.3g} particle-steps/s")
-    from sph.snapshots import read_snapshot
-
     previous = read_snapshot(run.paths.snapshot(8.0), groups=False).state
+    return state, catalog_of(state, previous, out / "chain")
+
+
+def cmd_own(args):
+    state, (s, n8, tm) = own_chain(args, args.seed, Path(args.out))
     print(HEADER)
     describe("ours at 10 s", state)
-    s, n8, tm = catalog_of(state, previous, out / "chain")
     report("ours", s, n8, tm)
+
+
+def cmd_compare(args):
+    """OpenSPH's hand-off state and ours (one run per seed), through the same hand-off and
+    N-body code; the issue's agreement test: M_lr within 0.05, M_lf within a factor of 1.5,
+    q within 0.4 of the reference's catalog."""
+    from sph.snapshots import read_snapshot
+
+    out = Path(args.out)
+    ref = read_snapshot(data(REF.format("10.4")), groups=False).state
+    prev = read_snapshot(data(REF.format("8.0")), groups=False).state
+    rows = [("OpenSPH", *catalog_of(ref, prev, out / "opensph"))]
+    for seed in (int(x) for x in args.seeds.split(",")):
+        _, res = own_chain(args, seed, out / f"ours_seed{seed}")
+        rows.append((f"ours, seed {seed}", *res))
+    r = rows[0][1]
+    print(f"{'SPH state':16s} {'M_lr/M_pb':>9s} {'M_lf/M_pb':>9s} {'q':>6s} {'>=8':>4s}  agreement "
+          f"(|dM_lr| < 0.05, M_lf ratio < 1.5, |dq| < 0.4)")
+    for label, s, n8, _ in rows:
+        ok = (abs(s["M_lr/M_pb"] - r["M_lr/M_pb"]) < 0.05,
+              max(s["M_lf/M_pb"] / r["M_lf/M_pb"], r["M_lf/M_pb"] / s["M_lf/M_pb"]) < 1.5,
+              abs(s["q"] - r["q"]) < 0.4)
+        print(f"{label:16s} {s['M_lr/M_pb']:9.3f} {s['M_lf/M_pb']:9.4f} {s['q']:6.2f} {n8:4d}  "
+              + ("reference" if label == "OpenSPH" else " ".join("yes" if o else "NO" for o in ok)))
 
 
 def cmd_contact(args):
@@ -209,11 +237,13 @@ def cmd_contact(args):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("command", choices=("window", "chain", "own", "contact"))
+    p.add_argument("command", choices=("window", "chain", "own", "compare", "contact"))
     p.add_argument("--legacy", action="store_true", help="the previous rheology defaults")
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=JSON")
     p.add_argument("--from", dest="start", default="1.0", choices=("1.0", "3.0"))
     p.add_argument("-n", type=int, default=10_000)
+    p.add_argument("--seed", type=int, default=0, help="flaw and lattice seed of `own`")
+    p.add_argument("--seeds", default="0,1,2", help="seeds of `compare`, comma-separated")
     p.add_argument("--out", default="/tmp/bench_fragments")
     p.add_argument("--target", default="ours", choices=("ours", "opensph"))
     p.add_argument("--impactor", default="ours", choices=("ours", "opensph"))
@@ -221,7 +251,7 @@ def main(argv=None):
     p.add_argument("--offset", default="0,0,0", help="lattice shift X,Y,Z [m] (with --spacing)")
     p.add_argument("--rotation-seed", type=int, default=None)
     args = p.parse_args(argv)
-    {"window": cmd_window, "chain": cmd_chain, "own": cmd_own,
+    {"window": cmd_window, "chain": cmd_chain, "own": cmd_own, "compare": cmd_compare,
      "contact": cmd_contact}[args.command](args)
 
 

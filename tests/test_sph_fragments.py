@@ -2,7 +2,7 @@
 
 Unit tests of each option of the damaged-material rheology (damaged yield stress, sums only
 over undamaged pairs of one body, the derivative criterion's small-value rule, the
-corrected stress work), and a regression test against OpenSPH's reference states: our solver,
+corrected stress work) and of the randomly turned lattices, and a regression test against OpenSPH's reference states: our solver,
 started from OpenSPH's state 0.62 s after contact, must reach its state 2 s later. The old
 defaults fail it (slow mass 0.618 against 0.506, neighbour speed ratio 3.35 against 5.10).
 """
@@ -156,6 +156,37 @@ def test_corrected_stress_work_breaks_energy_conservation(corrected):
         assert abs(dE) > 1e-4 * scale
     else:
         assert abs(dE) < 1e-12 * scale
+
+
+# ------------------------------------------------------------------ randomly turned lattices
+def test_lattice_rotations_are_proper_seeded_and_keep_the_bodies_touching():
+    from scipy.spatial import cKDTree
+
+    from sph.config import Scene
+    from sph.fragmentation import prepare
+    from sph.initial import impact_scene, lattice_rotations
+
+    a, b = lattice_rotations(7)
+    for r in (a, b):
+        assert np.allclose(r @ r.T, np.eye(3), atol=1e-12) and np.linalg.det(r) == pytest.approx(1.0)
+    assert np.array_equal(lattice_rotations(7)[0], a) and not np.allclose(lattice_rotations(8)[0], a)
+    args = (10e3, 1e3, 5e3, 45.0, 2000, None, 2700.0, 1.2)
+    aligned = impact_scene(*args)
+    turned = impact_scene(*args, rotations=(a, b))
+    t0, t1 = aligned.body == 0, turned.body == 0
+    assert np.allclose(turned.x[t1], aligned.x[t0] @ a.T)  # the target turned about its centre
+    assert np.allclose(turned.v, aligned.v) and np.allclose(turned.m, aligned.m)
+    # the turned impactor still touches the target: the closest pair is about one spacing apart
+    spacing = float(np.cbrt(math.sqrt(2.0) * aligned.m[0] / 2700.0))
+    gap = cKDTree(turned.x[t1]).query(turned.x[~t1])[0].min()
+    assert 0.5 * spacing < gap < 1.3 * spacing
+    # the scene option: "random" turns the lattices by the run's seed, "aligned" does not
+    scene = dict(d_proj=1e3, n_target=2000)
+    st_r = prepare(FragmentationConfig(scene=Scene(**scene), seed=3))[0]
+    st_a = prepare(FragmentationConfig(scene=Scene(**scene, lattice="aligned"), seed=3))[0]
+    assert np.array_equal(st_a.x, aligned.x) and not np.allclose(st_r.x, aligned.x)
+    with pytest.raises(ValueError, match="scene.lattice"):
+        Scene(**scene, lattice="cubic")
 
 
 # ------------------------------------------------------------------ against OpenSPH
