@@ -92,7 +92,7 @@ def test_hdf5_round_trip_and_sfd(tmp_path):
     d2, N2 = run.sfd("belt", "final")
     assert np.array_equal(d, d2) and np.array_equal(N, N2)
     assert np.all(np.diff(d) > 0) and np.all(np.diff(N) <= 0)       # cumulative N(>=D)
-    assert N[0] == run.number[4][-1, 0].sum()
+    assert N[0] == pytest.approx(run.number[4][-1, 0].sum(), rel=1e-14)   # cumsum vs sum: rounding order
     assert back.config["population"][0]["name"] == "belt" and back.code_version
     with pytest.raises(ValueError, match="no output near"):
         back.sfd("belt", 5e9 * YEAR)
@@ -169,25 +169,21 @@ def test_model_spec_api_for_other_packages():
 
 @pytest.mark.parametrize("relation", ["sevecek2017", "morbidelli2009"])
 def test_tabulated_relations_match_exact_evaluation(relation):
-    """The per-step relation tables (64 points per decade in x) agree with calling the relation."""
+    """The relation tables (64 points per decade in x) agree with calling the relation."""
     cfg = load_config(small_config(fragments={"relation": relation}))
     e = Engine(cfg.spec)
-    e.fragmentation = cfg.spec.fragmentation
-    N = np.stack([p.number for p in cfg.spec.populations])
-    M = np.stack([p.mass for p in cfg.spec.populations])
-    tab = e.rates(N, M)
+    tab = e.outcomes()
     cfg.spec.tabulate_relation = False
-    exact = e.rates(N, M)
-    ok = exact["rate"] > 0
-    assert ok.sum() > 100
-    d_lr = np.abs(tab["flr"][ok] - exact["flr"][ok])
+    exact = Engine(cfg.spec).outcomes()
+    assert tab.tp.size == exact.tp.size > 100
+    d_lr = np.abs(tab.flr - exact.flr)
     assert np.max(d_lr) < 1e-4                        # absolute
-    ej_t, ej_e = 1 - tab["flr"][ok], 1 - exact["flr"][ok]
+    ej_t, ej_e = 1 - tab.flr, 1 - exact.flr
     smooth = ej_e > 1e-9
     assert np.median(np.abs(ej_t[smooth] / ej_e[smooth] - 1)) < 1e-3   # the ejected mass, relative
-    lf = exact["flf"][ok] > 1e-6                      # where the largest fragment matters
-    assert np.max(np.abs(tab["flf"][ok][lf] / exact["flf"][ok][lf] - 1)) < 1e-2
-    assert np.max(np.abs(tab["q"][ok] - exact["q"][ok])) < 1e-2
+    lf = exact.flf > 1e-6                             # where the largest fragment matters
+    assert np.max(np.abs(tab.flf[lf] / exact.flf[lf] - 1)) < 1e-2
+    assert np.max(np.abs(tab.q - exact.q)) < 1e-2
 
 
 def test_sampled_relation_coefficients_differ_by_seed():

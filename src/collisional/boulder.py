@@ -15,6 +15,8 @@ Formats (Fortran free format, ``d`` exponents allowed; ``/*`` lines are comments
 * ``transport.dat`` - Nanuli^2 fractions (i -> j, i outer) of dynamically removed bodies that
   move to another population.
 * ``boulder.in`` - file names, seed, options; ``gen_ic.in`` - the initial-condition generator's input.
+* ``ob.data`` (output) - per output time and population a header ``t [yr], population, nbins``
+  then per bin ``m [g], r [cm], M_bin [g]``.
 """
 from __future__ import annotations
 
@@ -110,6 +112,58 @@ def read_ib(path) -> list[BoulderBins]:
         pops.append(BoulderBins(a, da, np.array(body) * 1e-3, np.array(rad) * 1e-2,
                                 np.array(tot) * 1e-3, trash * 1e-3))
     return pops
+
+
+@dataclass(frozen=True)
+class BoulderOutput:
+    """``ob.data``: output times [yr] and, per time, one :class:`BoulderBins` per population
+    (``a``, ``da`` and ``trash_mass`` are not in the file: 0)."""
+
+    times: np.ndarray
+    bins: list
+
+    def cumulative_at(self, population: int, time_yr: float, diameters) -> np.ndarray:
+        """N(>=D) of ``population`` (0-based) at the output nearest ``time_yr``, at ``diameters``
+        [m]: the same estimator as :meth:`collisional.io.Run.cumulative_at` (log-log between the
+        lower edges of the occupied bins, the edges at geometric means of nominal diameters)."""
+        from collisional.bins import Grid
+        i = int(np.argmin(np.abs(self.times - time_yr)))
+        b = self.bins[i][population]
+        n = b.bin_mass / b.body_mass
+        edges = Grid(b.diameter).edges[:-1]
+        cum = np.cumsum(n[::-1])[::-1]
+        occ = np.flatnonzero(n > 0)
+        D = np.atleast_1d(np.asarray(diameters, dtype=float))
+        if occ.size == 0:
+            return np.zeros(D.shape)
+        d, N = edges[: occ[-1] + 1], cum[: occ[-1] + 1]
+        ok = N > 0
+        out = np.exp(np.interp(np.log(D), np.log(d[ok]), np.log(N[ok]), right=-np.inf))
+        out[D < d[0]] = N[0]
+        return out
+
+
+def read_ob(path) -> BoulderOutput:
+    """Read a Boulder output ``ob.data`` (SFDs of every population at every output time)."""
+    rows = _data_lines(path)
+    times, snaps, i = [], [], 0
+    while i < len(rows):
+        lineno, head = rows[i]
+        if len(head) != 3:
+            raise ValueError(f"{path}:{lineno}: expected a header 't population nbins'")
+        t, pop, nb = head[0], int(head[1]), int(head[2])
+        vals = np.array([r[1][:3] for r in rows[i + 1: i + 1 + nb]], dtype=float).reshape(-1, 3)
+        if vals.shape[0] != nb:
+            raise ValueError(f"{path}:{lineno}: population {pop} at t = {t:g} yr has {vals.shape[0]} of {nb} bins")
+        i += 1 + nb
+        if pop == 1:
+            times.append(t), snaps.append([])
+        if not snaps or pop != len(snaps[-1]) + 1:
+            raise ValueError(f"{path}:{lineno}: populations out of order (population {pop})")
+        snaps[-1].append(BoulderBins(0.0, 0.0, vals[:, 0] * 1e-3, vals[:, 1] * 1e-2, vals[:, 2] * 1e-3, 0.0))
+    if not times:
+        raise ValueError(f"{path}: empty ob.data")
+    return BoulderOutput(np.array(times), snaps)
 
 
 @dataclass(frozen=True)

@@ -46,8 +46,9 @@ from numba import njit, prange
 
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
-from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, _event, _mass_above,
-                                  _lr_stays, _remnant, _tail_shape)
+from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, _bin_of_mass, _expand_amplitudes,
+                                  _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
+                                  edge_powers)
 
 YEAR = 365.25 * 86400.0
 
@@ -209,35 +210,6 @@ def _edge_fraction(d, s, L):
 
 
 @njit(cache=True)
-def _pair_geometry(tp, pp, K, L, is_self, pP, pv, N, Next, mean, mext, D, Dext, qstar,
-                   out_valid, out_rate, out_Mt, out_mp, out_Dt, out_Dp, out_x):
-    """Per pair: can it collide (a body on each side, two in a self pair), the expected number
-    of collisions per unit time P N_k N_l (D_k + D_l)^2 / 4 (N(N-1)/2 pairs within one bin),
-    the two bodies' masses and diameters, and x = Q/Q*_D with Q = m_p v^2 / (2 M_t)."""
-    for i in range(tp.size):
-        t, p, k, l = tp[i], pp[i], K[i], L[i]
-        Nt = N[t, k]
-        Np = Next[p, l]
-        ok = Nt >= 1.0 and Np >= 1.0 and (not is_self[i] or Nt >= 2.0)
-        Mt = mean[t, k]
-        mp = mext[p, l]
-        Dt = D[t, k]
-        Dp = Dext[p, l]
-        out_valid[i] = ok
-        out_Mt[i] = Mt
-        out_mp[i] = mp
-        out_Dt[i] = Dt
-        out_Dp[i] = Dp
-        if ok:
-            pairs = 0.5 * Nt * (Nt - 1.0) if is_self[i] else Nt * Np
-            out_rate[i] = pP[i] * pairs * 0.25 * (Dt + Dp) * (Dt + Dp)
-            out_x[i] = 0.5 * mp * pv[i] * pv[i] / (Mt * qstar[t, k])
-        else:
-            out_rate[i] = 0.0
-            out_x[i] = 1.0
-
-
-@njit(cache=True)
 def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overlap, qmin, qmax,
             out_flr, out_flf, out_q):
     """(f_lr, f_lf, q) of every pair from the relation tables (ln(1 - f_lr), ln f_lf and q linear
@@ -286,41 +258,43 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 
 
 @njit(cache=True)
-def _pair_outcomes(tp, K, G, Mt, mp, flr, flf, q, q2, medges, subslope, skip_adding, rate, out_leaves, out_mass_left,
-                   out_phi):
-    """Per pair: whether the target leaves its bin (its largest remnant lands in another bin, or
-    there is none), the mass that leaves the target's bin per event, and for remnants that stay
-    (cratering) the signed fraction ``phi`` of events whose remnant crosses a bin edge.
+def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
+                 keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, mass_left, dlog,
+                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, cc, cp, fn, fp, fdn, fdm, fd):
+    """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
+    the target leaves its bin (its largest remnant lands in another bin, or there is none), the
+    remnant, the largest fragment and their bins, the mass per event that goes below the grid
+    outside the tail walk, the cratering mass loss of a remnant that stays, ln(1 + (m_p -
+    M_ej)/M_t) (the shift of a staying remnant, for the edge-crossing fraction ``phi`` of
+    :func:`_step_rates`), and the tail tables of :func:`collisional.outcomes._tail_tables`.
 
-    Within a bin the bodies are taken as distributed like exp(s mu), mu = ln(m / lower edge) in
-    [0, L], L = ln(bin mass ratio), with s = ``subslope`` the local slope d ln N_bin / d ln m of
-    the bin counts (a second-order, MUSCL-like reconstruction; s = 0 is log-uniform). A
-    cratering event that shrinks its target by delta = ln(M_t/M_lr) then moves it across the
-    lower edge with probability (exp(s delta) - 1)/(exp(s L) - 1) (phi < 0); accretion moves it
-    across the upper edge likewise (phi > 0). This upwind flux replaces a drift of the bin's mean.
+    ``fill`` False: only the table lengths (``offsets[i + 1] - offsets[i]``) are computed;
+    True: the tables are written at ``offsets``.
 
     Collisions with tail projectiles (G < 0) that would put more mass into the tracked bins
     (remnant, largest fragment, fragments above the smallest bin's lower edge, continuous
-    distribution) than the target brought are switched off (``rate`` set to 0), the Boulder
+    distribution) than the target brought are switched off (``keep`` False), the Boulder
     code's rule: the extrapolated tail must not feed mass into the model.
     """
+    nmax = medges.shape[1]
+    scc = np.empty(nmax)
+    scp = np.empty(nmax)
+    sfn = np.empty(nmax)
+    sfp = np.empty(nmax)
+    sdn = np.empty(nmax)
+    sdm = np.empty(nmax)
+    sfd = np.empty(nmax, np.int64)
     for i in range(tp.size):
-        me = medges[tp[i]]
+        t, k = tp[i], K[i]
+        me = medges[t]
         Mlr, Mlf, Mej = _remnant(Mt[i], mp[i], flr[i], flf[i])
-        stays = _lr_stays(Mlr, Mt[i], me, K[i])
-        out_leaves[i] = not stays
-        out_mass_left[i] = max(Mej - mp[i], 0.0) if stays else Mt[i]
-        phi = 0.0
-        if stays:
-            L = np.log(me[1] / me[0])
-            d = np.log1p((mp[i] - Mej) / Mt[i])          # < 0 for erosion
-            sl = subslope[tp[i], K[i]]
-            if d < 0.0:                                   # density at the lower edge
-                phi = -_edge_fraction(-d, sl, L)
-            elif d > 0.0:                                 # density at the upper edge
-                phi = _edge_fraction(d, -sl, L)
-        out_phi[i] = phi
-        if skip_adding and G[i] < 0 and rate[i] > 0.0:
+        st = _lr_stays(Mlr, Mt[i], me, k)
+        stays[i] = st
+        Mlr_o[i], Mlf_o[i], Mej_o[i] = Mlr, Mlf, Mej
+        mass_left[i] = max(Mej - mp[i], 0.0) if st else Mt[i]
+        dlog[i] = np.log1p((mp[i] - Mej) / Mt[i]) if st else 0.0
+        keep[i] = True
+        if skip_adding and G[i] < 0:
             placed = Mlr if Mlr >= me[0] else 0.0
             if Mlf >= me[0]:
                 placed += Mlf
@@ -329,7 +303,83 @@ def _pair_outcomes(tp, K, G, Mt, mp, flr, flf, q, q2, medges, subslope, skip_add
                     C, w, ut, qq = _tail_shape(rest / Mlf, q[i], q2)
                     placed += Mlf * _mass_above(np.cbrt(me[0] / Mlf), C, qq, q2, w, ut)
             if placed > Mt[i]:
-                rate[i] = 0.0
+                keep[i] = False
+        hb = 0.0
+        lrb = -2
+        if Mlr > 0.0:
+            lrb = k if st else _bin_of_mass(Mlr, me, k)
+            if lrb == -1:
+                hb += Mlr
+        lr_bin[i] = lrb
+        Mrest = max(Mej - Mlf, 0.0)
+        lfb = -1
+        jlo_o[i] = 0
+        ja_o[i] = -1
+        if Mlf <= 0.0:
+            hb += Mrest
+        else:
+            lfb = _bin_of_mass(Mlf, me, -1)
+            if lfb < 0:
+                hb += Mlf + Mrest
+        lf_bin[i] = lfb
+        head_below[i] = hb
+        length = 0
+        if lfb >= 0 and Mrest > 0.0:
+            jlo, ja, C, tot, Kn, Km = _tail_tables(Mlf, Mrest, q[i], q2, me, lfb, integer_below,
+                                                   scc, scp, sfn, sfp, sdn, sdm, sfd)
+            jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i] = jlo, ja, C, tot, Kn, Km
+            length = lfb - jlo + 1
+            if fill:
+                o = offsets[i]
+                for x in range(length):
+                    cc[o + x], cp[o + x], fn[o + x], fp[o + x] = scc[x], scp[x], sfn[x], sfp[x]
+                    fdn[o + x], fdm[o + x], fd[o + x] = sdn[x], sdm[x], sfd[x]
+        if not fill:
+            offsets[i + 1] = length
+
+
+@njit(cache=True)
+def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, lnr, rate, phi,
+                leaving, crossing, craters):
+    """Expected collisions per unit time of every pair, P N_k N_l (D_k + D_l)^2 / 4 (``sig``
+    holds P (D_k + D_l)^2 / 4; N(N-1)/2 pairs within one bin; 0 unless a body is on each side),
+    and for remnants that stay (cratering) the signed fraction ``phi`` of events whose remnant
+    crosses a bin edge.
+
+    Within a bin the bodies are taken as distributed like exp(s mu), mu = ln(m / lower edge) in
+    [0, L], L = ln(bin mass ratio) (``lnr``), with s = ``subslope`` the local slope d ln N_bin /
+    d ln m of the bin counts (a second-order, MUSCL-like reconstruction; s = 0 is log-uniform).
+    A cratering event that shrinks its target by delta = ln(M_t/M_lr) then moves it across the
+    lower edge with probability (exp(s delta) - 1)/(exp(s L) - 1) (phi < 0); accretion moves it
+    across the upper edge likewise (phi > 0). This upwind flux replaces a drift of the bin's mean.
+
+    Per bin (added to the arrays given): ``leaving``, the bodies per unit time that leave as
+    targets whose remnant lands elsewhere or as projectiles; ``crossing``, the remnants that
+    cross an edge; ``craters``, the cratering events whose remnant stays.
+    """
+    for i in range(sig.size):
+        t, k = tp[i], K[i]
+        Nt = N[t, k]
+        Np = Next[pp[i], L[i]]
+        r = 0.0
+        if Nt >= 1.0 and Np >= 1.0 and (not is_self[i] or Nt >= 2.0):
+            r = sig[i] * (0.5 * Nt * (Nt - 1.0) if is_self[i] else Nt * Np)
+        rate[i] = r
+        ph = 0.0
+        if r > 0.0:
+            if stays[i]:
+                d = dlog[i]
+                if d < 0.0:                                   # density at the lower edge
+                    ph = -_edge_fraction(-d, subslope[t, k], lnr[t])
+                elif d > 0.0:                                 # density at the upper edge
+                    ph = _edge_fraction(d, -subslope[t, k], lnr[t])
+                craters[t, k] += r
+                crossing[t, k] += r * abs(ph)
+            else:
+                leaving[t, k] += r
+            if G[i] >= 0:
+                leaving[pp[i], G[i]] += r
+        phi[i] = ph
 
 
 #: Pairs are applied in this many chunks with private gain buffers, summed in a fixed order:
@@ -337,38 +387,81 @@ def _pair_outcomes(tp, K, G, Mt, mp, flr, flf, q, q2, medges, subslope, skip_add
 APPLY_CHUNKS = 8
 
 
-@njit(cache=True, parallel=True)
-def _apply(count, cross, phi, tp, K, leaves, Mt, mp, flr, flf, q, q2, medges, integer_below, gain_n, gain_m, below):
-    """Add the fragments of every realised collision to the target populations' bins, and move
-    the ``cross`` remnants of cratering events that cross a bin edge (see _pair_outcomes).
-    Returns the number of pairs whose outcome disagreed with ``leaves`` (must be 0)."""
+@njit(cache=True)
+def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below, mass_left,
+           jlo, ja, C, tot, Kn, Km, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, integer_below, mean,
+           tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
+    """Add the fragments of every realised collision to the target populations' bins (the
+    per-pair outcomes of :func:`_pair_static`), remove targets that leave and projectiles from
+    their bins (``removed``; tail projectiles' mass to ``tail_in``), move the ``cross`` remnants
+    of cratering events that cross a bin edge, and book the erosion of staying remnants
+    (``eroded``).
+
+    The outcomes are those of the bins' nominal bodies (M_t, m_p). The bodies removed have the
+    bins' current mean masses, so every mass the collision puts anywhere is scaled by
+    (mean M_t + mean m_p)/(M_t + m_p) when the target leaves, and by (mean m_p)/m_p when its
+    remnant stays (its ejecta then scale with the projectile): the mass budget closes exactly.
+    """
     P, n = gain_n.shape
     idx = np.flatnonzero(count > 0.0)
     nch = APPLY_CHUNKS
     gn = np.zeros((nch, P, n))
     gm = np.zeros((nch, P, n))
+    an = np.zeros((nch, P, n))
+    am = np.zeros((nch, P, n))
+    rm = np.zeros((nch, P, n))
+    er = np.zeros((nch, P, n))
     bl = np.zeros((nch, P))
-    bad = np.zeros(nch, np.int64)
-    for ch in prange(nch):
+    ti = np.zeros((nch, P))
+    for ch in range(nch):
         lo = idx.size * ch // nch
         hi = idx.size * (ch + 1) // nch
+        cur = -1
+        me, Et, Ft = medges[0], E[0], F[0]
+        g_n, g_m, a_n, a_m = gn[ch, 0], gm[ch, 0], an[ch, 0], am[ch, 0]
         for ii in range(lo, hi):
             i = idx[ii]
             c = count[i]
-            t = tp[i]
-            k = K[i]
-            Mlr, _, _, b_, stays = _event(Mt[i], mp[i], flr[i], flf[i], q[i], q2, medges[t], k, integer_below, c,
-                                          gn[ch, t], gm[ch, t])
-            if stays == leaves[i]:
-                bad[ch] += 1
-            bl[ch, t] += c * b_
+            t, p, k, g = tp[i], pp[i], K[i], G[i]
+            if t != cur:                   # pairs are ordered by target population
+                cur = t
+                me, Et, Ft = medges[t], E[t], F[t]
+                g_n, g_m, a_n, a_m = gn[ch, t], gm[ch, t], an[ch, t], am[ch, t]
+            m_p = mean[p, g] if g >= 0 else tail_mass[p, L[i]]
+            if g >= 0:
+                rm[ch, p, g] += c
+            else:
+                ti[ch, p] += c * m_p
+            st = stays[i]
+            if st:
+                s = m_p / mp[i]
+            else:
+                s = (mean[t, k] + m_p) / (Mt[i] + mp[i])
+                rm[ch, t, k] += c
+            wm = c * s
+            if st:
+                g_m[k] += wm * (mp[i] - Mej[i])
+                er[ch, t, k] += wm * mass_left[i]
+            elif lr_bin[i] >= 0:
+                g_n[lr_bin[i]] += c
+                g_m[lr_bin[i]] += wm * Mlr[i]
+            b_ = wm * head_below[i]
+            f = lf_bin[i]
+            if f >= 0:
+                g_n[f] += c
+                g_m[f] += wm * Mlf[i]
+                if offsets[i + 1] > offsets[i]:
+                    b_ += _place_tail(c, wm, Mlf[i], f, jlo[i], ja[i], C[i], tot[i], Kn[i], Km[i], offsets[i], cc, cp,
+                                      fn, fp, fdn, fdm, fd, me, Et, Ft, integer_below, g_n, g_m, a_n, a_m)
+            bl[ch, t] += b_
             x = cross[i]
-            if stays and x > 0.0:
+            if st and x > 0.0:
+                m_lr = mean[t, k] + s * (mp[i] - Mej[i])     # the remnant of one event
                 if phi[i] < 0.0:                       # crosses the lower edge, at the edge's mass
-                    mu = min(Mlr, medges[t, k] * (1.0 - 1e-12))
+                    mu = min(m_lr, me[k] * (1.0 - 1e-12))
                     dest = k - 1
                 else:                                  # accretion: crosses the upper edge
-                    mu = max(Mlr, medges[t, k + 1] * (1.0 + 1e-12))
+                    mu = max(m_lr, me[k + 1] * (1.0 + 1e-12))
                     dest = k + 1 if k + 1 < n else -2
                 if dest == -2:
                     continue
@@ -383,7 +476,14 @@ def _apply(count, cross, phi, tp, K, leaves, Mt, mp, flr, flf, q, q2, medges, in
         gain_n += gn[ch]
         gain_m += gm[ch]
         below += bl[ch]
-    return bad.sum()
+        removed += rm[ch]
+        tail_in += ti[ch]
+        eroded += er[ch]
+        if ch > 0:
+            an[0] += an[ch]
+            am[0] += am[ch]
+    for t in range(P):
+        _expand_amplitudes(an[0, t], am[0, t], E[t], F[t], gain_n[t], gain_m[t])
 
 
 @njit(cache=True)
@@ -490,6 +590,55 @@ BREAKUP_DTYPE = np.dtype([("time", "f8"), ("dt", "f8"), ("target_population", "i
 BUDGET_KEYS = ("below_grid", "from_tail", "decayed", "transported_out", "transported_in", "roundoff")
 
 
+@dataclass
+class PairTable:
+    """Every colliding pair of bins (the pairs whose collisions are not switched off) with the
+    outcome of one collision, fixed for the run (:meth:`Engine.outcomes`): target and projectile
+    population, bin (``K``; ``G`` the projectile's bin, < 0 in the tail, ``L`` = G + tail depth),
+    nominal masses ``Mt``, ``mp`` [kg] and diameters ``Dt``, ``Dp`` [m], x = Q/Q*_D, the relation's
+    (f_lr, f_lf, q), ``sig`` = P_i (D_t + D_p)^2 / 4 [1/s], and the per-event placement of
+    :func:`_pair_static` (remnant, largest fragment, tail tables at ``offsets``)."""
+
+    tp: np.ndarray
+    pp: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    G: np.ndarray
+    is_self: np.ndarray
+    Mt: np.ndarray
+    mp: np.ndarray
+    Dt: np.ndarray
+    Dp: np.ndarray
+    x: np.ndarray
+    flr: np.ndarray
+    flf: np.ndarray
+    q: np.ndarray
+    sig: np.ndarray
+    stays: np.ndarray
+    Mlr: np.ndarray
+    Mlf: np.ndarray
+    Mej: np.ndarray
+    lr_bin: np.ndarray
+    lf_bin: np.ndarray
+    head_below: np.ndarray
+    mass_left: np.ndarray
+    dlog: np.ndarray
+    jlo: np.ndarray
+    ja: np.ndarray
+    C: np.ndarray
+    tot: np.ndarray
+    Kn: np.ndarray
+    Km: np.ndarray
+    offsets: np.ndarray
+    cc: np.ndarray
+    cp: np.ndarray
+    fn: np.ndarray
+    fp: np.ndarray
+    fdn: np.ndarray
+    fdm: np.ndarray
+    fd: np.ndarray
+
+
 class Engine:
     """Static structure of a run (pair lists, tails, tables); :meth:`run` evolves one seed."""
 
@@ -502,8 +651,15 @@ class Engine:
         self.rho = np.array([p.density for p in spec.populations])
         self.medges = np.ascontiguousarray(np.stack([g.mass_edges(r) for r in self.rho]))
         self.m_nominal = np.stack([g.nominal_mass(r) for r in self.rho])
+        self.D_nominal = sphere_diameter(self.m_nominal, self.rho[:, None])
+        self.lnr = np.log(self.medges[:, 1] / self.medges[:, 0])
+        EF = [edge_powers(me, float(spec.small_slope)) for me in self.medges]
+        self.E = np.ascontiguousarray(np.stack([e for e, _ in EF]))
+        self.F = np.ascontiguousarray(np.stack([f for _, f in EF]))
+        self.decay_rate = self._decay_rate()
         self._build_tails()
         self._build_pairs()
+        self._static = None
 
     # ---- tails ------------------------------------------------------------------------------
     def _self_speed(self, p):
@@ -558,8 +714,10 @@ class Engine:
             if np.count_nonzero(ok) >= 3:
                 # least-squares slope of log N_k against log D_k over the fit window; per-bin
                 # counts of log bins have the cumulative slope
-                s, c0 = np.polyfit(lc[ok], np.log(w[ok]), 1)
-                N0 = math.exp(c0 + s * lc[0])
+                xk, yk = lc[ok], np.log(w[ok])
+                dx = xk - xk.mean()
+                s = float(dx @ (yk - yk.mean()) / (dx @ dx))
+                N0 = math.exp(yk.mean() + s * (lc[0] - xk.mean()))
             else:
                 s, N0 = -2.5, N[p, 0]
             s = min(max(s, tail.slope_range[0]), tail.slope_range[1])
@@ -593,61 +751,73 @@ class Engine:
         self.pv = self.spec.v_imp[self.ppp, self.ptp]
         self.speeds, inv = np.unique(self.pv, return_inverse=True) if self.pv.size else (np.array([5e3]), np.zeros(0))
         self.p_speed = np.ascontiguousarray(inv.astype(np.int64))
-        self._tables = None
-        self.t_flat = self.ptp * n + self.pK
-        g_ok = self.pG >= 0
-        self.p_flat = np.where(g_ok, self.ppp * n + np.maximum(self.pG, 0), -1)
         self.n_pairs = self.ptp.size
 
-    # ---- one step's deterministic part -------------------------------------------------------
-    def _state_arrays(self, N, M):
-        mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), self.m_nominal)
-        D = sphere_diameter(mean, self.rho[:, None])
-        tailN, slopes = self.tail_counts(N)
-        Next = np.concatenate((tailN, N), axis=1)
-        mext = np.concatenate((self.tail_mass, mean), axis=1)
-        Dext = np.concatenate((self.tail_D, D), axis=1)
-        return mean, D, Next, mext, Dext, slopes
+    # ---- the outcomes of every pair, fixed for the run ------------------------------------------
+    def outcomes(self, fragmentation=None) -> "PairTable":
+        """The collision rate coefficient and the outcome of one collision of every pair of bins
+        (:class:`PairTable`), for the bins' nominal bodies: Q, Q*_D, the relation and the
+        fragment distribution do not change in time, only the number of collisions does.
+        ``fragmentation`` defaults to the spec's (a per-seed sampled model gets its own)."""
+        frag = self.spec.fragmentation if fragmentation is None else fragmentation
+        if self._static is not None and self._static[0] is frag:
+            return self._static[1]
+        spec = self.spec
+        mext = np.concatenate((self.tail_mass, self.m_nominal), axis=1)
+        Dext = np.concatenate((self.tail_D, self.D_nominal), axis=1)
+        qstar = np.stack([np.asarray(pop.qstar(self.D_nominal[t]), float) for t, pop in enumerate(spec.populations)])
+        tp, pp, K, L = self.ptp, self.ppp, self.pK, self.pL
+        Mt, mp, Dt, Dp = self.m_nominal[tp, K], mext[pp, L], self.D_nominal[tp, K], Dext[pp, L]
+        x = 0.5 * mp * self.pv * self.pv / (Mt * qstar[tp, K])
+        flr, flf, q = self._relation(frag, x, Dt, Dp)
+        m = tp.size
+        args = (tp, K, self.pG, Mt, mp, flr, flf, q)
+        keep = self._static_pass(args, np.zeros(m + 1, np.int64), fill=False)[0]
+        sel = np.flatnonzero(keep)
+        args = tuple(np.ascontiguousarray(a[sel]) for a in args)
+        offsets = np.zeros(sel.size + 1, np.int64)
+        self._static_pass(args, offsets, fill=False)
+        offsets = np.cumsum(offsets)
+        out = self._static_pass(args, offsets, fill=True)
+        names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "mass_left", "dlog",
+                 "jlo", "ja", "C", "tot", "Kn", "Km", "cc", "cp", "fn", "fp", "fdn", "fdm", "fd")
+        d = dict(zip(names, out))
+        d.pop("keep")
+        pairs = dict(tp=tp, pp=pp, K=K, L=L, G=self.pG, is_self=self.p_self, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf,
+                     q=q, sig=self.pP * 0.25 * (Dt + Dp) ** 2)
+        table = PairTable(offsets=offsets, Mt=args[3], mp=args[4],
+                          **{k: np.ascontiguousarray(v[sel]) for k, v in pairs.items()}, **d)
+        self._static = (frag, table)
+        return table
 
-    def rates(self, N, M):
-        """Collision rates [1/s] and outcomes of every pair for the current state."""
-        spec, frag = self.spec, self.fragmentation
-        mean, D, Next, mext, Dext, slopes = self._state_arrays(N, M)
-        qstar = np.stack([np.asarray(pop.qstar(D[t]), float) for t, pop in enumerate(spec.populations)])
-        m = self.n_pairs
-        valid = np.empty(m, np.bool_)
-        rate, Mt, mp, Dt, Dp, x = (np.empty(m) for _ in range(6))
-        _pair_geometry(self.ptp, self.ppp, self.pK, self.pL, self.p_self, self.pP, self.pv, N, Next, mean, mext,
-                       D, Dext, qstar, valid, rate, Mt, mp, Dt, Dp, x)
-        if spec.tabulate_relation:
-            if self._tables is None or self._tables[0] is not frag:
-                tab, eff = frag.tables(self.speeds)
-                self._tables = (frag, tab, eff)
-            _, tab, eff = self._tables
-            w = np.ascontiguousarray(frag.weights(D), dtype=np.float64)
+    def _relation(self, frag, x, Dt, Dp):
+        """(f_lr, f_lf, q) of every pair from the relation (tables in log10 x or direct calls)."""
+        m = x.size
+        if self.spec.tabulate_relation:
+            tab, eff = frag.tables(self.speeds)
+            w = np.ascontiguousarray(frag.weights(self.D_nominal), dtype=np.float64)
             flr, flf, q = np.empty(m), np.empty(m), np.empty(m)
-            _lookup(x, Dp, Dt, valid, self.ptp, self.pK, self.p_speed, w, tab, eff, frag.TABLE_LX0, frag.TABLE_DLX,
-                    frag._log_ratio[0], frag._log_ratio[1] - frag._log_ratio[0], frag._fraction, Q_RANGE[0], Q_RANGE[1],
-                    flr, flf, q)
-        else:
-            flr, flf, q = np.ones(m), np.zeros(m), np.full(m, -2.5)
-            iv = np.flatnonzero(valid)
-            if iv.size:
-                a, b, c = frag.evaluate(x[iv], Dp[iv] / Dt[iv], self.pv[iv], Dt[iv])
-                flr[iv], flf[iv], q[iv] = a, b, c
-            q = np.clip(q, *Q_RANGE)
-            bad = valid & ~(np.isfinite(flr) & np.isfinite(flf) & np.isfinite(q))
-            if np.any(bad):
-                i = int(np.flatnonzero(bad)[0])
-                raise ValueError(f"relation {frag.name} returned a non-finite value for x = {x[i]:g} "
-                                 f"(target D = {Dt[i]:g} m, projectile d = {Dp[i]:g} m, v = {self.pv[i]:g} m/s)")
-        leaves = np.empty(m, np.bool_)
-        mass_left, phi = np.empty(m), np.empty(m)
-        _pair_outcomes(self.ptp, self.pK, self.pG, Mt, mp, flr, flf, q, float(spec.small_slope), self.medges,
-                       self._subbin_slopes(N), spec.tail.skip_mass_adding, rate, leaves, mass_left, phi)
-        return dict(rate=rate, Mt=Mt, mp=mp, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf, q=q, phi=phi,
-                    leaves=leaves, mass_left=mass_left, mean=mean, D=D, tail_slopes=slopes,
-                    tail_N=Next[:, : self.T])
+            _lookup(x, Dp, Dt, np.ones(m, np.bool_), self.ptp, self.pK, self.p_speed, w, tab, eff, frag.TABLE_LX0,
+                    frag.TABLE_DLX, frag._log_ratio[0], frag._log_ratio[1] - frag._log_ratio[0], frag._fraction,
+                    Q_RANGE[0], Q_RANGE[1], flr, flf, q)
+            return flr, flf, q
+        flr, flf, q = (np.array(a, dtype=np.float64) for a in frag.evaluate(x, Dp / Dt, self.pv, Dt))
+        bad = ~(np.isfinite(flr) & np.isfinite(flf) & np.isfinite(q))
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"relation {frag.name} returned a non-finite value for x = {x[i]:g} "
+                             f"(target D = {Dt[i]:g} m, projectile d = {Dp[i]:g} m, v = {self.pv[i]:g} m/s)")
+        return flr, flf, np.clip(q, *Q_RANGE)
+
+    def _static_pass(self, args, offsets, *, fill):
+        m = args[0].size
+        total = int(offsets[-1]) if fill else 0
+        scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int64, np.int64, float, float,
+                                            float, np.int64, np.int64, float, float, float, float)]
+        tabs = [np.zeros(total) for _ in range(6)] + [np.zeros(total, np.int64)]
+        _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
+                     bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, *tabs)
+        return scal + tabs
 
     def _subbin_slopes(self, N):
         """Local slope d ln N_bin / d ln m of every bin from its neighbours' counts (central;
@@ -663,20 +833,25 @@ class Engine:
                      np.where(np.isfinite(down), down, np.where(np.isfinite(up), up, 0.0)))
         return np.ascontiguousarray(np.clip(s, -3.0, 3.0))
 
-    def _decay_rate(self, D, N):
-        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D)."""
+    def _decay_rate(self):
+        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D) at the nominal D;
+        bins outside a decay table that may not be extrapolated are listed in ``_decay_outside``
+        (an error once they hold bodies)."""
         lam = np.zeros((self.npop, self.n))
+        self._decay_outside = np.zeros((self.npop, self.n), np.bool_)
         for p, pop in enumerate(self.spec.populations):
-            occ = N[p] > 0
-            if pop.decay is None or not np.any(occ):
+            if pop.decay is None:
                 continue
+            D = self.D_nominal[p]
             if isinstance(pop.decay, DecayTable):
-                tau = pop.decay(D[p][occ], extrapolate=pop.decay_extrapolate)
+                if not pop.decay_extrapolate:
+                    self._decay_outside[p] = (D < pop.decay.diameter[0]) | (D > pop.decay.diameter[-1])
+                tau = pop.decay(D, extrapolate=True)
             else:
-                tau = np.asarray(pop.decay(D[p][occ]), float)
+                tau = np.asarray(pop.decay(D), float)
             if np.any(~(tau > 0)):
                 raise ValueError(f"population {pop.name!r}: decay time tau(D) must be > 0")
-            lam[p][occ] = 1.0 / tau
+            lam[p] = 1.0 / tau
         return lam
 
     def _population_decay(self, t0, t1):
@@ -685,14 +860,14 @@ class Engine:
                          for pop in self.spec.populations])
 
     # ---- one attempted step -------------------------------------------------------------------
-    def _draw(self, rng, r, lam_dec, N, t, dt):
+    def _draw(self, rng, rate, phi, lam_dec, N, t, dt):
         """Integer collision counts of every pair and dynamically removed bodies of every bin."""
         rounding = self.spec.numerics.rounding
-        counts = _round(rng, r["rate"] * dt, rounding)
+        counts = _round(rng, rate * dt, rounding)
         cross = np.zeros_like(counts)
-        c = (counts > 0) & (r["phi"] != 0.0)
+        c = (counts > 0) & (phi != 0.0)
         if np.any(c):
-            cross[c] = np.minimum(_round(rng, counts[c] * np.abs(r["phi"][c]), rounding), counts[c])
+            cross[c] = np.minimum(_round(rng, counts[c] * np.abs(phi[c]), rounding), counts[c])
         f_pop = np.minimum(self._population_decay(t, t + dt), 1.0)
         p_dec = -np.expm1(-lam_dec * dt + np.log1p(-f_pop)[:, None]) if np.all(f_pop < 1) else \
             np.where(f_pop[:, None] >= 1, 1.0, -np.expm1(-lam_dec * dt))
@@ -702,25 +877,17 @@ class Engine:
             n_dec[occ] = np.minimum(_round(rng, N[occ] * p_dec[occ], rounding), N[occ])
         return counts, cross, n_dec
 
-    def _advance(self, r, counts, cross, n_dec, N, M, t):
-        """State after applying ``counts`` and ``n_dec``; returns (newN, newM, flows) or None if
-        a bin would be left with negative bodies or mass."""
+    def _advance(self, pt, counts, cross, phi, n_dec, N, M, mean):
+        """State after applying ``counts`` and ``n_dec``; returns (newN, newM, flows, eroded) or
+        None if a bin would be left with negative bodies or mass."""
         spec, P, n = self.spec, self.npop, self.n
-        nflat = P * n
-        g_ok = self.p_flat >= 0
-        gain_n = np.zeros((P, n))
-        gain_m = np.zeros((P, n))
-        below = np.zeros(P)
-        bad = _apply(counts, cross, r["phi"], self.ptp, self.pK, r["leaves"], r["Mt"], r["mp"], r["flr"], r["flf"], r["q"],
-                     float(spec.small_slope), self.medges, float(spec.integer_below), gain_n, gain_m, below)
-        if bad:
-            raise RuntimeError(f"internal inconsistency at t = {t / YEAR:.6g} yr: {bad} pairs placed their "
-                               "largest remnant differently in the rate and the outcome pass")
-        tgt = np.bincount(self.t_flat, weights=counts * r["leaves"], minlength=nflat).reshape(P, n)
-        prj = np.bincount(self.p_flat[g_ok], weights=counts[g_ok], minlength=nflat).reshape(P, n)
-        tail_in = np.bincount(self.ppp[~g_ok], weights=(counts * r["mp"])[~g_ok], minlength=P)
-        mean = r["mean"]
-        removed = tgt + prj + n_dec
+        gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
+        below, tail_in = np.zeros(P), np.zeros(P)
+        _apply(counts, cross, phi, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.Mt, pt.mp, pt.stays, pt.Mlr, pt.Mlf, pt.Mej,
+               pt.lr_bin, pt.lf_bin, pt.head_below, pt.mass_left, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km,
+               pt.offsets, pt.cc, pt.cp, pt.fn, pt.fp, pt.fdn, pt.fdm, pt.fd, self.medges, self.E, self.F,
+               float(spec.integer_below), mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+        removed += n_dec
         newN = N - removed + gain_n
         newM = M - removed * mean + gain_m
         dec_mass = (n_dec * mean).sum(axis=1)
@@ -748,7 +915,7 @@ class Engine:
         moves = _rebin(newN, newM, self.medges, float(spec.integer_below), below)
         flows = dict(below_grid=below, from_tail=tail_in, decayed=dec_mass - trans_out, transported_out=trans_out,
                      transported_in=trans_in, roundoff=roundoff, moves=moves)
-        return newN, newM, flows
+        return newN, newM, flows, eroded
 
     def _net_loss(self, N, M, newN, newM):
         """Fractions of bodies and of mass each bin lost (net, gains included) in a step."""
@@ -793,26 +960,22 @@ class Engine:
         limiters = {"loss": 0, "dt_max": 0, "growth": 0, "output": 0}
         i_out = 0
         wall0 = _time.perf_counter()
-        nflat = P * n
-        g_ok = self.p_flat >= 0
+        pt = self.outcomes(self.fragmentation)
+        rate, phi = np.empty(pt.tp.size), np.empty(pt.tp.size)
+        lam_dec = self.decay_rate
         while i_out < T_out:
             if steps >= num.max_steps:
                 raise RuntimeError(f"run stopped at t = {t / YEAR:.6g} yr after {steps} steps (numerics.max_steps)")
-            r = self.rates(N, M)
-            rate = r["rate"]
-            lam_dec = self._decay_rate(r["D"], N)
-            # expected events per unit time touching each bin (as target, as projectile, decay)
-            events = np.bincount(self.t_flat, weights=rate, minlength=nflat)
-            events += np.bincount(self.p_flat[g_ok], weights=rate[g_ok], minlength=nflat)
-            events = events.reshape(P, n) + lam_dec * N
-            crossing = np.bincount(self.t_flat, weights=rate * np.abs(r["phi"]), minlength=nflat).reshape(P, n)
+            if np.any(self._decay_outside & (N > 0)):
+                self._decay_rate_error(N)
+            mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), self.m_nominal)
+            Next = np.concatenate((self.tail_counts(N)[0], N), axis=1)
             # expected bodies leaving each bin per unit time (targets whose remnant lands elsewhere,
             # projectiles, crossings, decay): gates the number-loss check
-            leaving = np.bincount(self.t_flat, weights=rate * r["leaves"], minlength=nflat)
-            leaving += np.bincount(self.p_flat[g_ok], weights=rate[g_ok], minlength=nflat)
-            leaving = leaving.reshape(P, n) + crossing + lam_dec * N
-            stays_mass = np.where(r["leaves"], 0.0, r["mass_left"])
-            craters = np.bincount(self.t_flat, weights=rate * ~r["leaves"], minlength=nflat).reshape(P, n)
+            leaving, crossing, craters = (np.zeros((P, n)) for _ in range(3))
+            _step_rates(pt.sig, pt.is_self, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.stays, pt.dlog, N, Next,
+                        self._subbin_slopes(N), self.lnr, rate, phi, leaving, crossing, craters)
+            leaving += crossing + lam_dec * N
             with np.errstate(divide="ignore", invalid="ignore"):
                 c_rate = np.where(N >= 1, crossing / np.where(N >= 1, N, 1.0), 0.0).max(initial=0.0)
             dt = dt_prop
@@ -824,17 +987,16 @@ class Engine:
             failure = None
             while True:
                 if dt < num.dt_min and not to_output:
-                    raise RuntimeError(self._diagnose_small_step(t, dt, N, r, failure))
-                counts, cross, n_dec = self._draw(rng, r, lam_dec, N, t, dt)
-                res = self._advance(r, counts, cross, n_dec, N, M, t)
+                    raise RuntimeError(self._diagnose_small_step(t, dt, failure))
+                counts, cross, n_dec = self._draw(rng, rate, phi, lam_dec, N, t, dt)
+                res = self._advance(pt, counts, cross, phi, n_dec, N, M, mean)
                 if res is None:
                     failure = "a bin would be left with negative bodies or mass"
                 else:
-                    newN, newM, flows = res
+                    newN, newM, flows, eroded = res
                     fn, fm = self._net_loss(N, M, newN, newM)
                     loss = np.where(leaving * dt >= num.min_events, np.maximum(fn, fm), 0.0)
                     # cratering erosion of bodies that stay in their bin: many small events
-                    eroded = np.bincount(self.t_flat, weights=counts * stays_mass, minlength=nflat).reshape(P, n)
                     with np.errstate(divide="ignore", invalid="ignore"):
                         fe = np.where((M > 0) & (craters * dt >= num.min_events), eroded / M, 0.0)
                     loss = np.maximum(loss, fe)
@@ -842,7 +1004,7 @@ class Engine:
                     if worst <= num.max_loss_fraction:
                         break
                     p_, k_ = np.unravel_index(int(np.argmax(loss)), loss.shape)
-                    failure = (f"bin {k_} (D = {r['D'][p_, k_]:.4g} m, N = {N[p_, k_]:.4g}) of population "
+                    failure = (f"bin {k_} (D = {self.D_nominal[p_, k_]:.4g} m, N = {N[p_, k_]:.4g}) of population "
                                f"{spec.populations[p_].name!r} lost {100 * worst:.3g}% net")
                 rejected += 1
                 dt *= 0.5
@@ -859,7 +1021,7 @@ class Engine:
                 booked[k] += flows[k]
             rebinned += flows["moves"]
             worst_loss = max(worst_loss, worst)
-            self._record_breakups(breakups, r, counts, t, dt)
+            self._record_breakups(breakups, pt, counts, t, dt)
             N, M = newN, newM
             t += dt
             steps += 1
@@ -889,14 +1051,14 @@ class Engine:
         times = np.concatenate(([spec.t_start], outs))
         return SeedResult(int(seed), times, rec_N, rec_M, rec_budget, breakups, stats)
 
-    def _record_breakups(self, out, r, counts, t, dt):
+    def _record_breakups(self, out, pt, counts, t, dt):
         spec = self.spec
-        big = (counts > 0) & (r["Dt"] >= spec.breakup_d_min)
+        big = (counts > 0) & (pt.Dt >= spec.breakup_d_min)
         if not np.any(big):
             return
         idx = np.flatnonzero(big)
-        flr = np.clip(r["flr"][idx], 0, 1)
-        flf = np.minimum(np.clip(r["flf"][idx], 0, 1), 1 - flr)
+        flr = np.clip(pt.flr[idx], 0, 1)
+        flf = np.minimum(np.clip(pt.flf[idx], 0, 1), 1 - flr)
         flr = np.where(flr <= flf, 0.0, flr)
         keep = flr <= spec.breakup_max_lr
         if not np.any(keep):
@@ -904,13 +1066,18 @@ class Engine:
         idx, flr, flf = idx[keep], flr[keep], flf[keep]
         rec = np.zeros(idx.size, dtype=BREAKUP_DTYPE)
         rec["time"], rec["dt"] = t + 0.5 * dt, dt
-        rec["target_population"], rec["projectile_population"] = self.ptp[idx], self.ppp[idx]
-        rec["D_target"], rec["D_projectile"] = r["Dt"][idx], r["Dp"][idx]
-        rec["Q_over_QD"], rec["M_lr_over_M_tot"], rec["M_lf_over_M_tot"] = r["x"][idx], flr, flf
-        rec["q"], rec["count"] = r["q"][idx], counts[idx]
+        rec["target_population"], rec["projectile_population"] = pt.tp[idx], pt.pp[idx]
+        rec["D_target"], rec["D_projectile"] = pt.Dt[idx], pt.Dp[idx]
+        rec["Q_over_QD"], rec["M_lr_over_M_tot"], rec["M_lf_over_M_tot"] = pt.x[idx], flr, flf
+        rec["q"], rec["count"] = pt.q[idx], counts[idx]
         out.append(rec)
 
-    def _diagnose_small_step(self, t, dt, N, r, failure):
+    def _decay_rate_error(self, N):
+        p = int(np.flatnonzero(np.any(self._decay_outside & (N > 0), axis=1))[0])
+        pop = self.spec.populations[p]
+        pop.decay(self.D_nominal[p][N[p] > 0], extrapolate=False)     # raises, naming the range
+
+    def _diagnose_small_step(self, t, dt, failure):
         return (f"step size fell below numerics.dt_min = {self.spec.numerics.dt_min / YEAR:g} yr at "
                 f"t = {t / YEAR:.6g} yr (dt = {dt / YEAR:.3g} yr): the last attempt failed because {failure} "
                 f"(limit numerics.max_loss_fraction = {self.spec.numerics.max_loss_fraction:g})")

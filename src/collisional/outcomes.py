@@ -104,7 +104,7 @@ def _mass_above(u, C, q, q2, w, ut):
     return C * (a * (1.0 - w) + b * w * (-np.expm1((q2 + 3.0) * (np.log(u) - np.log(ut)))))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _bin_of_mass(m, medges, guess):
     """Index of the bin [medges[i], medges[i+1]) holding mass m; -1 below, n-1 at the top.
     ``guess`` < 0 starts from the logarithmic estimate (the edges are geometric)."""
@@ -152,25 +152,217 @@ def _lr_stays(Mlr, Mt, medges, k_target):
     return _bin_of_mass(Mlr, medges, k_target) == k_target
 
 
-@njit(cache=True)
-def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain_n, gain_m):
-    """Fragments of ``count`` identical collisions added to ``gain_n``/``gain_m`` (per bin).
+#: ``_tail_tables`` code of a tail bin that emits nothing in the floored walk.
+NO_GROUP = -3
 
-    Counts are floored to whole bodies per event where the number of bodies the ``count``
-    events put into the bins so far is below ``integer_below`` (per event: integer_below/count).
+
+@njit(cache=True)
+def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, fp, fdn, fdm, fd):
+    """Tables of one collision's fragment tail (largest fragment ``Mlf`` in bin ``lf_bin``,
+    ``Mrest`` = M_ej - M_lf > 0 in the tail), for :func:`_place_tail`.
+
+    The tail is walked bin by bin from D_lf downwards (index x = lf_bin - j for bin j). Per
+    bin: ``cc``/``cp``, the continuous cumulative number of tail fragments per event down to
+    the bin's lower edge and their mass [units of M_lf]; ``fn``/``fp``, the same after the bin
+    when counts are floored to whole bodies (the state of the floored walk), and ``fdn``,
+    ``fdm``, ``fd``, the group of whole bodies the floored walk emits at this bin (number, mass
+    [kg], destination bin: -1 below the grid, ``NO_GROUP`` for none). Both walks are independent
+    of how many identical events there are; :func:`_place_tail` chooses per bin which one
+    applies. Successive edges are geometric, so u^q at the edges is a geometric sequence.
+
+    Returns (jlo, ja, C, tot, Kn, Km): the tables are needed down to bin ``jlo``; bins j <= ``ja``
+    lie wholly below the turnover u_t, where N(>D) of the tail is Kn (m/m_ref)^(q2/3)-like:
+    the number in bin j is Kn (E_j - E_j+1) and the mass Km (F_j+1 - F_j), E_j = m_j^(q2/3),
+    F_j = m_j^((q2+3)/3) at the mass edges m_j (ja = -1: no such bins). ``tot`` is the tail's
+    mass [units of M_lf] and C its normalisation (see :func:`_tail_shape`).
+    """
+    R = Mrest / Mlf
+    C, w, ut, q = _tail_shape(R, q, q2)
+    a_q = -q / (q + 3.0)
+    b_q = -q2 / (q2 + 3.0)
+    tot = _mass_above(0.0, C, q, q2, w, ut)
+    r3 = np.cbrt(medges[1] / medges[0])
+    u = np.cbrt(medges[lf_bin] / Mlf)
+    above_t = u >= ut
+    nt = C * np.exp(q * np.log(ut)) if ut > 0.0 else 0.0
+    if above_t:
+        uq = np.exp(q * np.log(u))
+        step = np.exp(-q * np.log(r3))
+    else:
+        uq = np.exp(q2 * (np.log(u) - np.log(ut)))
+        step = np.exp(-q2 * np.log(r3))
+    n_prev = 0.0
+    phi_prev = 0.0
+    ja = -1
+    jf = lf_bin + 1
+    for j in range(lf_bin, -1, -1):
+        x = lf_bin - j
+        if j < lf_bin:
+            u_up = u
+            u = u / r3
+            if above_t and u < ut:                 # crossed the turnover
+                above_t = False
+                uq = np.exp(q2 * (np.log(u) - np.log(ut)))
+                step = np.exp(-q2 * np.log(r3))
+            else:
+                uq *= step
+            if ja < 0 and u_up < ut:
+                ja = j
+        u3 = medges[j] / Mlf
+        if above_t:
+            c = C * (uq - 1.0)
+            phic = C * a_q * (1.0 - uq * u3)
+        else:
+            c = nt * uq - C
+            phic = C * (a_q * (1.0 - w) + b_q * w * (1.0 - uq * u3 / (ut * ut * ut)))
+        cc[x] = c
+        cp[x] = phic
+        if c < integer_below:
+            jf = j
+        fd[x] = NO_GROUP
+        fdn[x] = 0.0
+        fdm[x] = 0.0
+        n_int = np.floor(c)
+        if n_int > n_prev:
+            u_cut = _inverse_count(n_int, C, q, q2, ut)
+            if u_cut < u:
+                u_cut = u
+            phi = _mass_above(u_cut, C, q, q2, w, ut)
+            dn = n_int - n_prev
+            dm = (phi - phi_prev) * Mlf
+            if dn > 0.0 and dm > 0.0:
+                fd[x] = _bin_of_mass(dm / dn, medges, j)
+                fdn[x] = dn
+                fdm[x] = dm
+            else:
+                fd[x] = -1
+                fdm[x] = max(dm, 0.0)
+            n_prev = n_int
+            phi_prev = phi
+        fn[x] = n_prev
+        fp[x] = phi_prev
+    jlo = 0 if ja < 0 else min(ja + 1, jf)
+    Kn = 0.0
+    Km = 0.0
+    if ja >= 0:
+        s3 = Mlf * ut * ut * ut
+        Kn = nt * np.exp(-q2 / 3.0 * np.log(s3))
+        Km = Mlf * C * b_q * w * np.exp(-(q2 + 3.0) / 3.0 * np.log(s3))
+    return jlo, ja, C, tot, Kn, Km
+
+
+@njit(cache=True, inline="always")
+def _put(count, wm, dn, dm, medges, j, gain_n, gain_m):
+    """Add ``count`` groups of dn bodies of mass dm (mass weight ``wm``) to the bin holding their
+    mean mass (search from bin j); returns the mass that falls below the grid."""
+    if dn > 0.0 and dm > 0.0:
+        b = _bin_of_mass(dm / dn, medges, j)
+        if b < 0:
+            return wm * dm
+        gain_n[b] += count * dn
+        gain_m[b] += wm * dm
+        return 0.0
+    return wm * max(dm, 0.0)
+
+
+@njit(cache=True, inline="always")
+def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F,
+                integer_below, gain_n, gain_m, amp_n, amp_m):
+    """Add the tails of ``count`` identical collisions (tables of :func:`_tail_tables` at offset
+    ``o``; masses weighted by ``wm``, numbers by ``count``) to ``gain_n``/``gain_m``; returns the
+    mass below the grid.
+
+    Where the number of bodies the ``count`` events put into the bins so far is below
+    ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) the floored walk
+    applies: whole bodies per event, each group with the exact mass of the power law between
+    its cut diameters. From the first bin past that threshold the continuous tail applies
+    (that bin takes what the floored walk left above its lower edge). Bins j <= ``ja`` of the
+    continuous tail are not walked: the amplitudes Kn, Km of the pure q2 law are added to
+    ``amp_n[j]``, ``amp_m[j]`` of the first such bin, and :func:`_expand_amplitudes` turns the
+    sums of all collisions into bins at once (telescoping: exact to rounding).
+    """
+    thr = integer_below / count
+    below = 0.0
+    n_prev = 0.0
+    p_prev = 0.0
+    j = lf
+    x = o
+    while j >= jlo and cc[x] < thr:
+        d = fd[x]
+        if d >= 0:
+            gain_n[d] += count * fdn[x]
+            gain_m[d] += wm * fdm[x]
+        elif d == -1:
+            below += wm * fdm[x]
+        j -= 1
+        x += 1
+    if x > o:                               # the state of the floored walk after its last bin
+        n_prev = fn[x - 1]
+        p_prev = fp[x - 1]
+    if j < 0:
+        return below + wm * (tot - p_prev) * Mlf
+    if j >= jlo:
+        cj = cc[o + lf - j]
+        pj = cp[o + lf - j]
+    else:                                   # past the tables: the pure q2 law
+        cj = Kn * E[j] - C
+        pj = tot - Km * F[j] / Mlf
+    below += _put(count, wm, cj - n_prev, (pj - p_prev) * Mlf, medges, j, gain_n, gain_m)
+    n_prev = cj
+    p_prev = pj
+    j -= 1
+    while j >= jlo and j > ja:
+        x = o + lf - j
+        below += _put(count, wm, cc[x] - n_prev, (cp[x] - p_prev) * Mlf, medges, j, gain_n, gain_m)
+        n_prev = cc[x]
+        p_prev = cp[x]
+        j -= 1
+    if j >= 0:
+        amp_n[j] += count * Kn
+        amp_m[j] += wm * Km
+        return below + wm * Km * F[0]
+    return below + wm * (tot - p_prev) * Mlf
+
+
+@njit(cache=True)
+def _expand_amplitudes(amp_n, amp_m, E, F, gain_n, gain_m):
+    """Bins of the pure q2 tails started by :func:`_place_tail`: a tail started at bin s fills
+    every bin j <= s with Kn (E_j - E_j+1) bodies of mass Km (F_j+1 - F_j) (running sums from
+    the top)."""
+    run_n = 0.0
+    run_m = 0.0
+    for j in range(amp_n.size - 1, -1, -1):
+        run_n += amp_n[j]
+        run_m += amp_m[j]
+        if run_n > 0.0:
+            gain_n[j] += run_n * (E[j] - E[j + 1])
+            gain_m[j] += run_m * (F[j + 1] - F[j])
+
+
+def edge_powers(medges, q2):
+    """E_j = m_j^(q2/3) and F_j = m_j^((q2+3)/3) at the mass edges (see :func:`_tail_tables`)."""
+    medges = np.asarray(medges, dtype=np.float64)
+    return (np.ascontiguousarray(np.exp(q2 / 3.0 * np.log(medges))),
+            np.ascontiguousarray(np.exp((q2 + 3.0) / 3.0 * np.log(medges))))
+
+
+@njit(cache=True)
+def _event(Mt, mp, flr, flf, q, q2, medges, E, F, k_target, integer_below, count, gain_n, gain_m):
+    """Fragments of ``count`` identical collisions added to ``gain_n``/``gain_m`` (per bin), the
+    reference path of :func:`fragment_bins` (the time loop precomputes the same tables once per
+    pair of bins and calls :func:`_place_tail` itself).
 
     If the largest remnant stays in the target's own bin ``k_target`` (see :func:`_lr_stays`),
-    the bin keeps its body and gains the net mass m_p - M_ej (the caller then does not remove
-    the target: ``stays`` is True); otherwise the remnant is added as a body to its bin. Returns
-    (M_lr, lr_bin, M_lf, below, stays) of one event: lr_bin -2 if there is no remnant, -1 if it
-    lies below the smallest bin; ``below`` is the mass of one event below the smallest bin.
+    the bin keeps its body and gains the net mass m_p - M_ej (``stays`` True); otherwise the
+    remnant is added as a body to its bin. Returns (M_lr, lr_bin, M_lf, below, stays) of one
+    event: lr_bin -2 if there is no remnant, -1 if it lies below the smallest bin; ``below`` is
+    the mass of one event below the smallest bin.
     """
     Mlr, Mlf, Mej = _remnant(Mt, mp, flr, flf)
     Mrest = Mej - Mlf
     if Mrest < 0.0:
         Mrest = 0.0
     below = 0.0
-    n = medges.size - 1
     lr_bin = -2
     stays = False
     if Mlr > 0.0:
@@ -180,85 +372,35 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
             gain_m[lr_bin] += count * (mp - Mej)
         else:
             lr_bin = _bin_of_mass(Mlr, medges, k_target)
-        if stays:
-            pass
-        elif lr_bin < 0:
-            below += Mlr
-        else:
-            gain_n[lr_bin] += count
-            gain_m[lr_bin] += count * Mlr
+            if lr_bin < 0:
+                below += Mlr
+            else:
+                gain_n[lr_bin] += count
+                gain_m[lr_bin] += count * Mlr
     if Mlf <= 0.0:
         return Mlr, lr_bin, Mlf, below + Mrest, stays
-    lf_bin = _bin_of_mass(Mlf, medges, -1)
-    if lf_bin < 0:
+    lf = _bin_of_mass(Mlf, medges, -1)
+    if lf < 0:
         return Mlr, lr_bin, Mlf, below + Mlf + Mrest, stays
-    gain_n[lf_bin] += count
-    gain_m[lf_bin] += count * Mlf
+    gain_n[lf] += count
+    gain_m[lf] += count * Mlf
     if Mrest <= 0.0:
         return Mlr, lr_bin, Mlf, below, stays
-    R = Mrest / Mlf
-    C, w, ut, q = _tail_shape(R, q, q2)
-    integer_below = integer_below / count
-    a_q = -q / (q + 3.0)
-    b_q = -q2 / (q2 + 3.0)
-    # edges are geometric: u^q (and (u/u_t)^q2) at successive lower edges form geometric
-    # sequences, so the walk needs one exp to start and one at the turnover
-    r3 = np.cbrt(medges[1] / medges[0])
-    u = np.cbrt(medges[lf_bin] / Mlf)
-    above_t = u >= ut
-    if above_t:
-        uq = np.exp(q * np.log(u))
-        step = np.exp(-q * np.log(r3))
-    else:
-        nt = C * np.exp(q * np.log(ut))
-        uq = np.exp(q2 * (np.log(u) - np.log(ut)))
-        step = np.exp(-q2 * np.log(r3))
-    n_prev = 0.0
-    phi_prev = 0.0
-    for j in range(lf_bin, -1, -1):
-        if j < lf_bin:
-            u = u / r3
-            if above_t and u < ut:                 # crossed the turnover
-                above_t = False
-                nt = C * np.exp(q * np.log(ut))
-                uq = np.exp(q2 * (np.log(u) - np.log(ut)))
-                step = np.exp(-q2 * np.log(r3))
-            else:
-                uq *= step
-        u3 = medges[j] / Mlf
-        if above_t:
-            c = C * (uq - 1.0)
-        else:
-            c = nt * uq - C
-        if c < integer_below:
-            n_int = np.floor(c)
-            if n_int <= n_prev:
-                continue
-            u_cut = _inverse_count(n_int, C, q, q2, ut)
-            if u_cut < u:
-                u_cut = u
-            phi = _mass_above(u_cut, C, q, q2, w, ut)
-        else:
-            n_int = c
-            if above_t:
-                phi = C * a_q * (1.0 - uq * u3)
-            else:
-                phi = C * (a_q * (1.0 - w) + b_q * w * (1.0 - uq * u3 / (ut * ut * ut)))
-        dn = n_int - n_prev
-        dm = (phi - phi_prev) * Mlf
-        if dn > 0.0 and dm > 0.0:
-            b = _bin_of_mass(dm / dn, medges, j)
-            if b < 0:
-                below += dm
-            else:
-                gain_n[b] += count * dn
-                gain_m[b] += count * dm
-        else:
-            below += max(dm, 0.0)
-        n_prev = n_int
-        phi_prev = phi
-    below += (_mass_above(0.0, C, q, q2, w, ut) - phi_prev) * Mlf
-    return Mlr, lr_bin, Mlf, below, stays
+    m = lf + 1
+    cc = np.empty(m)
+    cp = np.empty(m)
+    fn = np.empty(m)
+    fp = np.empty(m)
+    fdn = np.empty(m)
+    fdm = np.empty(m)
+    fd = np.empty(m, np.int64)
+    jlo, ja, C, tot, Kn, Km = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, cc, cp, fn, fp, fdn, fdm, fd)
+    amp_n = np.zeros(gain_n.size)
+    amp_m = np.zeros(gain_n.size)
+    b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F,
+                    integer_below, gain_n, gain_m, amp_n, amp_m)
+    _expand_amplitudes(amp_n, amp_m, E, F, gain_n, gain_m)
+    return Mlr, lr_bin, Mlf, below + b / count, stays
 
 
 @dataclass(frozen=True)
@@ -307,8 +449,9 @@ def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_sl
     qc = float(np.clip(q, *Q_RANGE))
     n = medges.size - 1
     gn, gm = np.zeros(n), np.zeros(n)
-    Mlr, lr_bin, Mlf, below, _ = _event(M_target, m_projectile, float(f_lr), float(f_lf), qc,
-                                        float(small_slope), medges, -1, float(integer_below), 1.0, gn, gm)
+    E, F = edge_powers(medges, float(small_slope))
+    Mlr, lr_bin, Mlf, below, _ = _event(M_target, m_projectile, float(f_lr), float(f_lf), qc, float(small_slope),
+                                        medges, E, F, -1, float(integer_below), 1.0, gn, gm)
     Mtot = M_target + m_projectile
     Mej = Mtot - Mlr
     if Mlf > 0 and Mej - Mlf > 0:
