@@ -9,13 +9,19 @@ bin mass ratio and with the step-size limits (max_courant, max_loss_fraction), a
 reference run (Boulder bins, tight limits), each as the mean over several seeds; the seed
 scatter is printed beside it, since a difference below it is not resolved.
 
+Cost against error, issue 11: CPU time per seed of the whole 1.4 Gyr main belt + Flora example
+(before/after) beside the distance of each seed's N(>=1, 10, 100 km) of both populations to the
+Boulder code's five-seed band (and the 4 Gyr main-belt seed's CPU time).
+
     PYTHONPATH=src python benchmarks/bench_collisional.py timing --t-end 200
     PYTHONPATH=src python benchmarks/bench_collisional.py accuracy --t-end 500 --seeds 3 [--cases limits bins]
+    PYTHONPATH=src python benchmarks/bench_collisional.py band [--seeds 1 2 3 4 5] [--boulder-ob DIR] [--gyr4]
 """
 from __future__ import annotations
 
 import argparse
 import copy
+import resource
 import time
 import tomllib
 from pathlib import Path
@@ -27,7 +33,24 @@ from collisional.evolution import Engine
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "main_belt_flora.toml"
+EXAMPLE_4GYR = ROOT / "examples" / "main_belt_4gyr.toml"
 D_KM = (1.0, 10.0, 100.0)
+
+#: N(>=1, 10, 100 km) after 1.4 Gyr of the Boulder code's main belt + Flora test, seeds -1 ... -5
+#: (github.com/miroslavbroz/boulder at 6162461, gfortran -O3, test_flora inputs as in
+#: ../shared/data/boulder, boulder.in seed changed; 70-82 s of CPU per seed on this machine
+#: under load), read from each ob.data with collisional.boulder.read_ob and the estimator of
+#: collisional.io.Run.cumulative_at. Rows: seeds; columns: main belt 1, 10, 100 km, Flora 1, 10,
+#: 100 km. Recompute with --boulder-ob DIR (DIR/boulder_s1/ob.data ... DIR/boulder_s5/ob.data).
+BOULDER_1P4GYR = [[1567752.7, 9939.2, 219.4, 5556.7, 25.1, 1.0],
+                  [1235417.2, 10267.8, 218.2, 5828.2, 35.0, 1.0],
+                  [1150008.1, 10171.6, 228.9, 7218.0, 30.7, 1.0],
+                  [1154977.5, 9981.7, 220.5, 5809.4, 37.1, 1.0],
+                  [1323816.9, 10071.9, 219.7, 5615.2, 31.4, 1.0]]
+
+#: Before issue 11 (commit 6a40dd1): seed 1 of examples/main_belt_flora.toml, CPU seconds
+#: (time.process_time, NUMBA_NUM_THREADS=1, numba caches warm), 2 cores shared with a 2-thread job.
+BEFORE = {"cpu_s_per_seed": 77.2, "steps": 3590}
 
 
 def config(t_end_myr, *, n_bins=None, courant=None, loss=None, threads=1):
@@ -110,6 +133,72 @@ def accuracy(args):
               + " | ".join(cells) + " | " + ", ".join(f"{100 * r:.1f}%" for r in rel) + " |", flush=True)
 
 
+def _cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
+def whole_run(path, seed):
+    """One seed of a whole example run (CPU s, SeedResult, Run) after a short warm-up run."""
+    from collisional.io import Run
+    raw = tomllib.loads(Path(path).read_text())
+    warm = copy.deepcopy(raw)
+    warm["run"].update(t_end="10 Myr", output_every="10 Myr", output="")
+    Engine(load_config(warm, base_dir=Path(path).parent).spec).run(seed)    # compile / load numba caches
+    raw["run"]["output"] = ""
+    cfg = load_config(raw, base_dir=Path(path).parent)
+    c0 = _cpu()
+    res = Engine(cfg.spec).run(seed)
+    cpu = _cpu() - c0
+    return cpu, res, Run.from_results([res], cfg)
+
+
+def boulder_band(ob_dir=None):
+    """(seeds x 6) N(>=D) of the Boulder runs: from ob.data files under ``ob_dir`` or the table."""
+    if ob_dir is None:
+        return np.array(BOULDER_1P4GYR)
+    from collisional.boulder import read_ob
+    rows = []
+    for path in sorted(Path(ob_dir).glob("boulder_s*/ob.data")):
+        ob = read_ob(path)
+        rows.append(np.concatenate([ob.cumulative_at(p, 1.4e9, np.array(D_KM) * 1e3) for p in (0, 1)]))
+    if not rows:
+        raise SystemExit(f"no boulder_s*/ob.data under {ob_dir}")
+    return np.array(rows)
+
+
+def distance_to_band(v, lo, hi):
+    """0 inside [lo, hi], else the relative distance to the nearer end (signed: < 0 below)."""
+    return np.where(v < lo, v / lo - 1.0, np.where(v > hi, v / hi - 1.0, 0.0))
+
+
+def band(args):
+    b = boulder_band(args.boulder_ob)
+    lo, hi = b.min(axis=0), b.max(axis=0)
+    cols = [f"MB {d:g} km" for d in D_KM] + [f"F {d:g} km" for d in D_KM]
+    print(f"# main belt + Flora, 1.4 Gyr, Boulder band from {b.shape[0]} seeds; CPU s = user + system "
+          f"of this process (NUMBA_NUM_THREADS as set), after a 10 Myr warm-up run")
+    print("| seed | CPU s (before: %.1f) | steps | worst step mass error | " % BEFORE["cpu_s_per_seed"]
+          + " | ".join(cols) + " | outside the band |")
+    print("|---" * (5 + len(cols)) + "|")
+    print("| Boulder band | 70-82 (Fortran) | | | " + " | ".join(f"{a:.4g}-{c:.4g}" for a, c in zip(lo, hi)) + " | |")
+    cpus = []
+    for seed in args.seeds:
+        cpu, res, run = whole_run(EXAMPLE, seed)
+        cpus.append(cpu)
+        v = np.concatenate([run.cumulative_at(p, "final", np.array(D_KM) * 1e3) for p in run.populations])
+        dist = distance_to_band(v, lo, hi)
+        out = ", ".join(f"{c} {100 * d:+.1f}%" for c, d in zip(cols, dist) if d != 0) or "none"
+        print(f"| {seed} | {cpu:.2f} | {res.stats['steps']} | {res.stats['worst_step_mass_error']:.1e} | "
+              + " | ".join(f"{x:.4g}" for x in v) + f" | {out} |", flush=True)
+    print(f"\nCPU s per seed: before {BEFORE['cpu_s_per_seed']:.1f}, after {np.mean(cpus):.2f} "
+          f"(min {np.min(cpus):.2f}, max {np.max(cpus):.2f}): {BEFORE['cpu_s_per_seed'] / np.mean(cpus):.1f}x")
+    if args.gyr4:
+        cpu, res, _ = whole_run(EXAMPLE_4GYR, args.seeds[0])
+        print(f"main belt alone, 4 Gyr, seed {args.seeds[0]}: {cpu:.2f} CPU s, {res.stats['steps']} steps, "
+              f"worst step mass error {res.stats['worst_step_mass_error']:.1e}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -124,8 +213,12 @@ def main():
     a.add_argument("--threads", type=int, default=1)
     a.add_argument("--cases", nargs="+", default=["limits", "bins"], choices=["limits", "bins"])
     a.add_argument("--bins", type=int, nargs="+", default=[75, 100, 150, 200])
+    b = sub.add_parser("band")
+    b.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    b.add_argument("--boulder-ob", help="folder with boulder_s*/ob.data (default: the table in this file)")
+    b.add_argument("--gyr4", action="store_true", help="also time one 4 Gyr main-belt seed")
     args = ap.parse_args()
-    {"timing": timing, "accuracy": accuracy}[args.what](args)
+    {"timing": timing, "accuracy": accuracy, "band": band}[args.what](args)
 
 
 if __name__ == "__main__":

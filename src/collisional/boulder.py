@@ -124,13 +124,15 @@ class BoulderOutput:
 
     def cumulative_at(self, population: int, time_yr: float, diameters) -> np.ndarray:
         """N(>=D) of ``population`` (0-based) at the output nearest ``time_yr``, at ``diameters``
-        [m]: the same estimator as :meth:`collisional.io.Run.cumulative_at` (log-log between the
-        lower edges of the occupied bins, the edges at geometric means of nominal diameters)."""
-        from collisional.bins import Grid
+        [m]: the estimator of :meth:`collisional.io.Run.cumulative_at` (log-log between the lower
+        edges of the occupied bins), with lower edges at the geometric means of neighbouring
+        bins' diameters in that output (the Boulder code renumbers its bins as the smallest ones
+        come and go, and a bin's radius is that of its mean body)."""
         i = int(np.argmin(np.abs(self.times - time_yr)))
         b = self.bins[i][population]
         n = b.bin_mass / b.body_mass
-        edges = Grid(b.diameter).edges[:-1]
+        d = b.diameter
+        edges = np.concatenate(([d[0] * np.sqrt(d[0] / d[1])], np.sqrt(d[1:] * d[:-1])))
         cum = np.cumsum(n[::-1])[::-1]
         occ = np.flatnonzero(n > 0)
         D = np.atleast_1d(np.asarray(diameters, dtype=float))

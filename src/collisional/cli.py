@@ -14,6 +14,8 @@ def register(subparsers) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="plot the SFDs at the config's [plot] times against the observed SFDs")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.add_argument("--no-resume", action="store_true", help="recompute seeds already in the output file")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="run the seeds in N worker processes (0: one per core; results do not depend on N)")
     p.set_defaults(func=_run)
 
 
@@ -38,7 +40,7 @@ def _run(args) -> int:
     if seeds is not None:
         cfg.seeds = seeds
     print(spec_summary(cfg))
-    run = evolve(cfg, output=args.output, progress=not args.no_progress, resume=not args.no_resume)
+    run = evolve(cfg, output=args.output, progress=not args.no_progress, resume=not args.no_resume, jobs=args.jobs)
     print(run.summary())
     out = args.output or cfg.output
     if out:

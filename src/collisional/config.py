@@ -10,6 +10,7 @@ with a unit (``"1.4 Gyr"``, ``"2.86e-18 km-2 yr-1"``), converted with astropy.
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 from dataclasses import dataclass, field
@@ -319,7 +320,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
         col = int(d.get("column", index + 1)) - 1
         if not 0 <= col < table.factor.shape[1]:
             raise ValueError(f"{where}.population_decay.column must be in [1, {table.factor.shape[1]}]")
-        pop_decay = (lambda t0, t1, _t=table, _c=col: _t.fraction_removed(_c, t0, t1))
+        pop_decay = functools.partial(table.fraction_removed, col)     # picklable, for --jobs
     observed = None
     if "observed" in p:
         o = p["observed"]

@@ -4,9 +4,13 @@ Each finished seed is written to the output file at once (atomically), so an int
 multi-seed run loses at most the seed in progress; run again with the same config and the
 finished seeds are read back instead of recomputed (``resume=True``, the default), provided
 the file was made from the same physical inputs (its fingerprint matches).
+
+``jobs`` > 1 runs the seeds in that many worker processes (each builds the run's static pair
+table once); a seed's result depends only on its seed, so the run does not depend on ``jobs``.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from collisional.config import RunConfig, load_config
@@ -15,15 +19,19 @@ from collisional.io import Run, read_run, write_run
 
 
 def evolve(config, *, seeds=None, output=None, progress: bool = False, resume: bool = True,
-           base_dir=None) -> Run:
+           base_dir=None, jobs: int = 1) -> Run:
     """Evolve the populations of ``config`` and return the :class:`collisional.io.Run`.
 
     ``config``: path to a TOML file, a dict of the same structure (paths relative to
     ``base_dir``, default the working directory), a :class:`~collisional.config.RunConfig`,
     or a :class:`~collisional.evolution.ModelSpec` (then ``seeds`` defaults to [1] and nothing
     is written unless ``output`` is given). ``seeds`` overrides the config's seeds; ``output``
-    overrides its output file (``False`` writes nothing). ``progress`` draws a progress line.
+    overrides its output file (``False`` writes nothing). ``progress`` draws a progress line
+    (with ``jobs`` > 1: a line per finished seed). ``jobs``: worker processes for the seeds (1:
+    this process; 0: one per core).
     """
+    if not (isinstance(jobs, int) and jobs >= 0):
+        raise ValueError(f"jobs must be an integer >= 0, got {jobs!r}")
     toml_text = ""
     if isinstance(config, (str, Path)):
         toml_text = Path(config).read_text() if Path(config).is_file() else ""
@@ -43,32 +51,61 @@ def evolve(config, *, seeds=None, output=None, progress: bool = False, resume: b
                              f"!= {cfg.fingerprint}); remove it, choose another output, or pass resume=False")
         done = {s: old for s in old.seeds if s in cfg.seeds}
 
-    engine = Engine(cfg.spec)
-    results = []
-    for seed in cfg.seeds:
-        if seed in done:
-            results.append(_seed_result(done[seed], seed))
-            continue
-        bar = None
-        if progress:
-            from breakups.progress import Progress
-            spec = cfg.spec
-            bar = Progress(total=(spec.t_end - spec.t_start) / YEAR, label=f"evolve seed {seed}", unit="yr")
-            cb = (lambda t, info, _b=bar, _t0=spec.t_start: _b.update((t - _t0) / YEAR, info))
-        else:
-            cb = None
-        try:
-            res = engine.run(seed, progress=cb)
-        finally:
-            if bar is not None:
-                bar.close()
-        results.append(res)
+    todo = [s for s in cfg.seeds if s not in done]
+    jobs = min(jobs or (os.cpu_count() or 1), max(len(todo), 1))
+    finished = {s: _seed_result(done[s], s) for s in done}
+
+    def store(res):
+        finished[res.seed] = res
         if out_path is not None:
-            write_run(Run.from_results(results, cfg, config_toml=toml_text), out_path)
+            ordered = [finished[s] for s in cfg.seeds if s in finished]
+            write_run(Run.from_results(ordered, cfg, config_toml=toml_text), out_path)
+
+    if jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=_init_worker, initargs=(cfg.spec,)) as pool:
+            futures = [pool.submit(_run_worker, s) for s in todo]
+            for k, fut in enumerate(as_completed(futures), 1):
+                res = fut.result()
+                store(res)
+                if progress:
+                    print(f"evolve: seed {res.seed} done ({k}/{len(todo)}, {res.stats['steps']} steps)", flush=True)
+    elif todo:
+        engine = Engine(cfg.spec)
+        for seed in todo:
+            bar = None
+            if progress:
+                from breakups.progress import Progress
+                spec = cfg.spec
+                bar = Progress(total=(spec.t_end - spec.t_start) / YEAR, label=f"evolve seed {seed}", unit="yr")
+                cb = (lambda t, info, _b=bar, _t0=spec.t_start: _b.update((t - _t0) / YEAR, info))
+            else:
+                cb = None
+            try:
+                res = engine.run(seed, progress=cb)
+            finally:
+                if bar is not None:
+                    bar.close()
+            store(res)
+    results = [finished[s] for s in cfg.seeds]
     run = Run.from_results(results, cfg, config_toml=toml_text)
     if out_path is not None:
         write_run(run, out_path)
     return run
+
+
+_WORKER_ENGINE = None
+
+
+def _init_worker(spec):
+    global _WORKER_ENGINE
+    _WORKER_ENGINE = Engine(spec)
+
+
+def _run_worker(seed):
+    return _WORKER_ENGINE.run(seed)
 
 
 def _as_run_config(config, base_dir) -> RunConfig:

@@ -387,7 +387,7 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
 APPLY_CHUNKS = 8
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below, mass_left,
            jlo, ja, C, tot, Kn, Km, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, integer_below, mean,
            tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
@@ -413,7 +413,7 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
     er = np.zeros((nch, P, n))
     bl = np.zeros((nch, P))
     ti = np.zeros((nch, P))
-    for ch in range(nch):
+    for ch in prange(nch):
         lo = idx.size * ch // nch
         hi = idx.size * (ch + 1) // nch
         cur = -1
