@@ -106,7 +106,8 @@ def test_hdf5_round_trip_and_sfd(tmp_path):
 
 
 def test_breakups_are_listed():
-    cfg = small_config(breakups={"d_min": "1 km", "max_lr_fraction": 0.5})
+    # ten times the default p_i: about 6 catastrophic breakups of >= 1 km targets expected
+    cfg = small_config(breakups={"d_min": "1 km", "max_lr_fraction": 0.5}, collisions={"p_i": "2.86e-17 km-2 yr-1"})
     run = collisional.evolve(cfg, progress=False)
     b = run.breakups(1)
     assert b.size > 0

@@ -199,14 +199,15 @@ class ModelSpec:
 
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _edge_fraction(d, s, L):
+def _edge_fraction(d, s, L, den):
     """Fraction of a bin's bodies within d (in ln m) of the edge where mu = 0, for a density
-    exp(s mu) over mu in [0, L]; d/L for s = 0; at most 1."""
+    exp(s mu) over mu in [0, L] (``den`` = expm1(s L)): expm1(s d)/expm1(s L); d/L for s = 0;
+    at most 1."""
     if d >= L:
         return 1.0
     if abs(s * L) < 1e-8:
         return d / L
-    return np.expm1(s * d) / np.expm1(s * L)
+    return np.expm1(s * d) / den
 
 
 @njit(cache=True)
@@ -260,7 +261,7 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 @njit(cache=True)
 def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
                  keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, mass_left, dlog,
-                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, cc, cp, fn, fp, fdn, fdm, fd):
+                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, cc, cp, fn, fp, fdn, fdm, fd):
     """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
     the target leaves its bin (its largest remnant lands in another bin, or there is none), the
     remnant, the largest fragment and their bins, the mass per event that goes below the grid
@@ -269,7 +270,9 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
     :func:`_step_rates`), and the tail tables of :func:`collisional.outcomes._tail_tables`.
 
     ``fill`` False: only the table lengths (``offsets[i + 1] - offsets[i]``) are computed;
-    True: the tables are written at ``offsets``.
+    True: the tables are written at ``offsets``. The fragment slopes q are rounded to multiples
+    of ``PURE_Q_STEP``, so that the pairs whose tails are one power law N ~ D^q down to the
+    grid's end (``qa_o`` = q; q2 for the rest) share the power laws :func:`_apply` sums at once.
 
     Collisions with tail projectiles (G < 0) that would put more mass into the tracked bins
     (remnant, largest fragment, fragments above the smallest bin's lower edge, continuous
@@ -315,6 +318,7 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
         lfb = -1
         jlo_o[i] = 0
         ja_o[i] = -1
+        qa_o[i] = q2
         if Mlf <= 0.0:
             hb += Mrest
         else:
@@ -325,9 +329,10 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
         head_below[i] = hb
         length = 0
         if lfb >= 0 and Mrest > 0.0:
-            jlo, ja, C, tot, Kn, Km = _tail_tables(Mlf, Mrest, q[i], q2, me, lfb, integer_below,
-                                                   scc, scp, sfn, sfp, sdn, sdm, sfd)
-            jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i] = jlo, ja, C, tot, Kn, Km
+            qi = np.round(q[i] / PURE_Q_STEP) * PURE_Q_STEP
+            jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, qi, q2, me, lfb, integer_below,
+                                                       scc, scp, sfn, sfp, sdn, sdm, sfd)
+            jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i], qa_o[i] = jlo, ja, C, tot, Kn, Km, qa
             length = lfb - jlo + 1
             if fill:
                 o = offsets[i]
@@ -357,6 +362,13 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
     targets whose remnant lands elsewhere or as projectiles; ``crossing``, the remnants that
     cross an edge; ``craters``, the cratering events whose remnant stays.
     """
+    P, n = N.shape
+    den_lo = np.empty((P, n))
+    den_hi = np.empty((P, n))
+    for t in range(P):
+        for k in range(n):
+            den_lo[t, k] = np.expm1(subslope[t, k] * lnr[t])
+            den_hi[t, k] = np.expm1(-subslope[t, k] * lnr[t])
     for i in range(sig.size):
         t, k = tp[i], K[i]
         Nt = N[t, k]
@@ -370,9 +382,9 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
             if stays[i]:
                 d = dlog[i]
                 if d < 0.0:                                   # density at the lower edge
-                    ph = -_edge_fraction(-d, subslope[t, k], lnr[t])
+                    ph = -_edge_fraction(-d, subslope[t, k], lnr[t], den_lo[t, k])
                 elif d > 0.0:                                 # density at the upper edge
-                    ph = _edge_fraction(d, -subslope[t, k], lnr[t])
+                    ph = _edge_fraction(d, -subslope[t, k], lnr[t], den_hi[t, k])
                 craters[t, k] += r
                 crossing[t, k] += r * abs(ph)
             else:
@@ -382,15 +394,18 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
         phi[i] = ph
 
 
+#: Fragment slopes q are rounded to multiples of this (see _pair_static).
+PURE_Q_STEP = 0.01
+
 #: Pairs are applied in this many chunks with private gain buffers, summed in a fixed order:
 #: results do not depend on the number of threads.
-APPLY_CHUNKS = 8
+APPLY_CHUNKS = 2
 
 
 @njit(cache=True, parallel=True)
 def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below, mass_left,
-           jlo, ja, C, tot, Kn, Km, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, integer_below, mean,
-           tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
+           jlo, ja, C, tot, Kn, Km, cls, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, cls_pop, integer_below,
+           N, mean, tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
     """Add the fragments of every realised collision to the target populations' bins (the
     per-pair outcomes of :func:`_pair_static`), remove targets that leave and projectiles from
     their bins (``removed``; tail projectiles' mass to ``tail_in``), move the ``cross`` remnants
@@ -401,14 +416,17 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
     bins' current mean masses, so every mass the collision puts anywhere is scaled by
     (mean M_t + mean m_p)/(M_t + m_p) when the target leaves, and by (mean m_p)/m_p when its
     remnant stays (its ejecta then scale with the projectile): the mass budget closes exactly.
+    The power-law parts of the tails are summed per exponent class ``cls`` (rows of ``E``, ``F``;
+    class c belongs to population ``cls_pop[c]``) and expanded into bins once.
     """
     P, n = gain_n.shape
+    ncl = E.shape[0]
     idx = np.flatnonzero(count > 0.0)
     nch = APPLY_CHUNKS
     gn = np.zeros((nch, P, n))
     gm = np.zeros((nch, P, n))
-    an = np.zeros((nch, P, n))
-    am = np.zeros((nch, P, n))
+    an = np.zeros((nch, ncl, n))
+    am = np.zeros((nch, ncl, n))
     rm = np.zeros((nch, P, n))
     er = np.zeros((nch, P, n))
     bl = np.zeros((nch, P))
@@ -417,16 +435,16 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
         lo = idx.size * ch // nch
         hi = idx.size * (ch + 1) // nch
         cur = -1
-        me, Et, Ft = medges[0], E[0], F[0]
-        g_n, g_m, a_n, a_m = gn[ch, 0], gm[ch, 0], an[ch, 0], am[ch, 0]
+        me, Nt = medges[0], N[0]
+        g_n, g_m, a_n, a_m = gn[ch, 0], gm[ch, 0], an[ch], am[ch]
         for ii in range(lo, hi):
             i = idx[ii]
             c = count[i]
             t, p, k, g = tp[i], pp[i], K[i], G[i]
             if t != cur:                   # pairs are ordered by target population
                 cur = t
-                me, Et, Ft = medges[t], E[t], F[t]
-                g_n, g_m, a_n, a_m = gn[ch, t], gm[ch, t], an[ch, t], am[ch, t]
+                me, Nt = medges[t], N[t]
+                g_n, g_m = gn[ch, t], gm[ch, t]
             m_p = mean[p, g] if g >= 0 else tail_mass[p, L[i]]
             if g >= 0:
                 rm[ch, p, g] += c
@@ -452,7 +470,7 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
                 g_m[f] += wm * Mlf[i]
                 if offsets[i + 1] > offsets[i]:
                     b_ += _place_tail(c, wm, Mlf[i], f, jlo[i], ja[i], C[i], tot[i], Kn[i], Km[i], offsets[i], cc, cp,
-                                      fn, fp, fdn, fdm, fd, me, Et, Ft, integer_below, g_n, g_m, a_n, a_m)
+                                      fn, fp, fdn, fdm, fd, me, E, F, cls[i], integer_below, Nt, g_n, g_m, a_n, a_m)
             bl[ch, t] += b_
             x = cross[i]
             if st and x > 0.0:
@@ -482,8 +500,8 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
         if ch > 0:
             an[0] += an[ch]
             am[0] += am[ch]
-    for t in range(P):
-        _expand_amplitudes(an[0, t], am[0, t], E[t], F[t], gain_n[t], gain_m[t])
+    for g in range(ncl):
+        _expand_amplitudes(an[0, g], am[0, g], E[g], F[g], gain_n[cls_pop[g]], gain_m[cls_pop[g]])
 
 
 @njit(cache=True)
@@ -567,6 +585,28 @@ def _round(rng, lam, rounding):
     return fl + (rng.random(lam.size) < (lam - fl))
 
 
+@njit(cache=True)
+def _draw_counts(rate, phi, dt, u, counts, cross):
+    """Collisions of every pair in a step of ``dt`` by stochastic rounding of rate dt (floor, plus
+    one if the uniform deviate ``u[2 i]`` is below the fraction; none where the rate is 0) and,
+    of those whose remnant stays, how many cross a bin edge (count |phi| rounded with ``u[2 i + 1]``)."""
+    for i in range(rate.size):
+        counts[i] = 0.0
+        cross[i] = 0.0
+        if rate[i] > 0.0:
+            lam = rate[i] * dt
+            c = np.floor(lam)
+            if u[2 * i] < lam - c:
+                c += 1.0
+            counts[i] = c
+            if c > 0.0 and phi[i] != 0.0:
+                x = c * abs(phi[i])
+                fx = np.floor(x)
+                if u[2 * i + 1] < x - fx:
+                    fx += 1.0
+                cross[i] = min(fx, c)
+
+
 # --------------------------------------------------------------------------------------------
 @dataclass
 class SeedResult:
@@ -597,7 +637,9 @@ class PairTable:
     population, bin (``K``; ``G`` the projectile's bin, < 0 in the tail, ``L`` = G + tail depth),
     nominal masses ``Mt``, ``mp`` [kg] and diameters ``Dt``, ``Dp`` [m], x = Q/Q*_D, the relation's
     (f_lr, f_lf, q), ``sig`` = P_i (D_t + D_p)^2 / 4 [1/s], and the per-event placement of
-    :func:`_pair_static` (remnant, largest fragment, tail tables at ``offsets``)."""
+    :func:`_pair_static` (remnant, largest fragment, tail tables at ``offsets``, the exponent
+    class ``cls`` of the tail's power law with its edge powers ``E``, ``F`` and population
+    ``cls_pop``; ``big``: the pairs whose targets are large enough to be listed as breakups)."""
 
     tp: np.ndarray
     pp: np.ndarray
@@ -629,6 +671,12 @@ class PairTable:
     tot: np.ndarray
     Kn: np.ndarray
     Km: np.ndarray
+    qa: np.ndarray
+    cls: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    cls_pop: np.ndarray
+    big: np.ndarray
     offsets: np.ndarray
     cc: np.ndarray
     cp: np.ndarray
@@ -653,9 +701,6 @@ class Engine:
         self.m_nominal = np.stack([g.nominal_mass(r) for r in self.rho])
         self.D_nominal = sphere_diameter(self.m_nominal, self.rho[:, None])
         self.lnr = np.log(self.medges[:, 1] / self.medges[:, 0])
-        EF = [edge_powers(me, float(spec.small_slope)) for me in self.medges]
-        self.E = np.ascontiguousarray(np.stack([e for e, _ in EF]))
-        self.F = np.ascontiguousarray(np.stack([f for _, f in EF]))
         self.decay_rate = self._decay_rate()
         self._build_tails()
         self._build_pairs()
@@ -780,11 +825,24 @@ class Engine:
         offsets = np.cumsum(offsets)
         out = self._static_pass(args, offsets, fill=True)
         names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "mass_left", "dlog",
-                 "jlo", "ja", "C", "tot", "Kn", "Km", "cc", "cp", "fn", "fp", "fdn", "fdm", "fd")
+                 "jlo", "ja", "C", "tot", "Kn", "Km", "qa", "cc", "cp", "fn", "fp", "fdn", "fdm", "fd")
         d = dict(zip(names, out))
         d.pop("keep")
+        # exponent classes of the power-law tails: q2 of every population, then each (population, q)
+        q2 = float(spec.small_slope)
+        key = np.where(d["qa"] == q2, np.nan, d["qa"])
+        shallow = sorted({(int(t), float(k)) for t, k in zip(args[0], key) if np.isfinite(k)})
+        cls_pop = np.array(list(range(self.npop)) + [t for t, _ in shallow], dtype=np.int64)
+        cls_q = [q2] * self.npop + [k for _, k in shallow]
+        index = {c: i + self.npop for i, c in enumerate(shallow)}
+        d["cls"] = np.array([index[(int(t), float(k))] if np.isfinite(k) else int(t) for t, k in zip(args[0], key)],
+                            dtype=np.int64)
+        EF = [edge_powers(self.medges[t], qa) for t, qa in zip(cls_pop, cls_q)]
+        d["E"], d["F"] = (np.ascontiguousarray(np.stack(x)) for x in zip(*EF))
+        d["cls_pop"] = cls_pop
         pairs = dict(tp=tp, pp=pp, K=K, L=L, G=self.pG, is_self=self.p_self, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf,
                      q=q, sig=self.pP * 0.25 * (Dt + Dp) ** 2)
+        d["big"] = np.flatnonzero(pairs["Dt"][sel] >= spec.breakup_d_min)
         table = PairTable(offsets=offsets, Mt=args[3], mp=args[4],
                           **{k: np.ascontiguousarray(v[sel]) for k, v in pairs.items()}, **d)
         self._static = (frag, table)
@@ -813,7 +871,7 @@ class Engine:
         m = args[0].size
         total = int(offsets[-1]) if fill else 0
         scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int64, np.int64, float, float,
-                                            float, np.int64, np.int64, float, float, float, float)]
+                                            float, np.int64, np.int64, float, float, float, float, float)]
         tabs = [np.zeros(total) for _ in range(6)] + [np.zeros(total, np.int64)]
         _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
                      bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, *tabs)
@@ -863,11 +921,15 @@ class Engine:
     def _draw(self, rng, rate, phi, lam_dec, N, t, dt):
         """Integer collision counts of every pair and dynamically removed bodies of every bin."""
         rounding = self.spec.numerics.rounding
-        counts = _round(rng, rate * dt, rounding)
-        cross = np.zeros_like(counts)
-        c = (counts > 0) & (phi != 0.0)
-        if np.any(c):
-            cross[c] = np.minimum(_round(rng, counts[c] * np.abs(phi[c]), rounding), counts[c])
+        if rounding == "poisson":
+            counts = _round(rng, rate * dt, rounding)
+            cross = np.zeros_like(counts)
+            c = (counts > 0) & (phi != 0.0)
+            if np.any(c):
+                cross[c] = np.minimum(_round(rng, counts[c] * np.abs(phi[c]), rounding), counts[c])
+        else:
+            counts, cross = np.empty(rate.size), np.empty(rate.size)
+            _draw_counts(rate, phi, dt, rng.random(2 * rate.size), counts, cross)
         f_pop = np.minimum(self._population_decay(t, t + dt), 1.0)
         p_dec = -np.expm1(-lam_dec * dt + np.log1p(-f_pop)[:, None]) if np.all(f_pop < 1) else \
             np.where(f_pop[:, None] >= 1, 1.0, -np.expm1(-lam_dec * dt))
@@ -884,9 +946,9 @@ class Engine:
         gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
         below, tail_in = np.zeros(P), np.zeros(P)
         _apply(counts, cross, phi, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.Mt, pt.mp, pt.stays, pt.Mlr, pt.Mlf, pt.Mej,
-               pt.lr_bin, pt.lf_bin, pt.head_below, pt.mass_left, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km,
-               pt.offsets, pt.cc, pt.cp, pt.fn, pt.fp, pt.fdn, pt.fdm, pt.fd, self.medges, self.E, self.F,
-               float(spec.integer_below), mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+               pt.lr_bin, pt.lf_bin, pt.head_below, pt.mass_left, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km, pt.cls,
+               pt.offsets, pt.cc, pt.cp, pt.fn, pt.fp, pt.fdn, pt.fdm, pt.fd, self.medges, pt.E, pt.F, pt.cls_pop,
+               float(spec.integer_below), N, mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
         removed += n_dec
         newN = N - removed + gain_n
         newM = M - removed * mean + gain_m
@@ -1053,10 +1115,9 @@ class Engine:
 
     def _record_breakups(self, out, pt, counts, t, dt):
         spec = self.spec
-        big = (counts > 0) & (pt.Dt >= spec.breakup_d_min)
-        if not np.any(big):
+        idx = pt.big[counts[pt.big] > 0]
+        if idx.size == 0:
             return
-        idx = np.flatnonzero(big)
         flr = np.clip(pt.flr[idx], 0, 1)
         flf = np.minimum(np.clip(pt.flf[idx], 0, 1), 1 - flr)
         flr = np.where(flr <= flf, 0.0, flr)

@@ -170,11 +170,13 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, f
     of how many identical events there are; :func:`_place_tail` chooses per bin which one
     applies. Successive edges are geometric, so u^q at the edges is a geometric sequence.
 
-    Returns (jlo, ja, C, tot, Kn, Km): the tables are needed down to bin ``jlo``; bins j <= ``ja``
-    lie wholly below the turnover u_t, where N(>D) of the tail is Kn (m/m_ref)^(q2/3)-like:
-    the number in bin j is Kn (E_j - E_j+1) and the mass Km (F_j+1 - F_j), E_j = m_j^(q2/3),
-    F_j = m_j^((q2+3)/3) at the mass edges m_j (ja = -1: no such bins). ``tot`` is the tail's
-    mass [units of M_lf] and C its normalisation (see :func:`_tail_shape`).
+    Returns (jlo, ja, C, tot, Kn, Km, qa): the tables are needed down to bin ``jlo``; in bins
+    j <= ``ja`` the tail is one power law N(>m) = Kn m^(qa/3) - C of the mass m (qa = q2 below
+    the turnover u_t, or qa = q for a pure power law, q >= q2, below the largest fragment's
+    bin): the number in bin j is Kn (E_j - E_j+1) and the mass Km (F_j+1 - F_j), with
+    E_j = m_j^(qa/3), F_j = m_j^((qa+3)/3) at the mass edges m_j (ja = -1: no such bins; see
+    :func:`edge_powers`). ``tot`` is the tail's mass [units of M_lf] and C its normalisation
+    (see :func:`_tail_shape`).
     """
     R = Mrest / Mlf
     C, w, ut, q = _tail_shape(R, q, q2)
@@ -241,14 +243,20 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, f
             phi_prev = phi
         fn[x] = n_prev
         fp[x] = phi_prev
-    jlo = 0 if ja < 0 else min(ja + 1, jf)
     Kn = 0.0
     Km = 0.0
-    if ja >= 0:
+    qa = q2
+    if ut <= 0.0 and lf_bin > 0:            # pure power law: N(>u) = C u^q from D_lf down
+        ja = lf_bin - 1
+        qa = q
+        Kn = C * np.exp(-q / 3.0 * np.log(Mlf))
+        Km = Mlf * C * a_q * np.exp(-(q + 3.0) / 3.0 * np.log(Mlf))
+    elif ja >= 0:
         s3 = Mlf * ut * ut * ut
         Kn = nt * np.exp(-q2 / 3.0 * np.log(s3))
         Km = Mlf * C * b_q * w * np.exp(-(q2 + 3.0) / 3.0 * np.log(s3))
-    return jlo, ja, C, tot, Kn, Km
+    jlo = 0 if ja < 0 else min(ja + 1, jf)
+    return jlo, ja, C, tot, Kn, Km, qa
 
 
 @njit(cache=True, inline="always")
@@ -266,20 +274,23 @@ def _put(count, wm, dn, dm, medges, j, gain_n, gain_m):
 
 
 @njit(cache=True, inline="always")
-def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F,
-                integer_below, gain_n, gain_m, amp_n, amp_m):
+def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, g,
+                integer_below, held, gain_n, gain_m, amp_n, amp_m):
     """Add the tails of ``count`` identical collisions (tables of :func:`_tail_tables` at offset
     ``o``; masses weighted by ``wm``, numbers by ``count``) to ``gain_n``/``gain_m``; returns the
     mass below the grid.
 
     Where the number of bodies the ``count`` events put into the bins so far is below
-    ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) the floored walk
-    applies: whole bodies per event, each group with the exact mass of the power law between
-    its cut diameters. From the first bin past that threshold the continuous tail applies
-    (that bin takes what the floored walk left above its lower edge). Bins j <= ``ja`` of the
-    continuous tail are not walked: the amplitudes Kn, Km of the pure q2 law are added to
-    ``amp_n[j]``, ``amp_m[j]`` of the first such bin, and :func:`_expand_amplitudes` turns the
-    sums of all collisions into bins at once (telescoping: exact to rounding).
+    ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) and the bin
+    holds fewer than ``integer_below`` bodies (``held``, the target population's counts; zeros
+    for an isolated event) the floored walk applies: whole bodies per event, each group with
+    the exact mass of the power law between its cut diameters. From the first bin past either
+    threshold the continuous tail applies (that bin takes what the floored walk left above its
+    lower edge): whole bodies matter where a bin holds few, as for the bins' own counts. Bins j <= ``ja`` of the
+    continuous tail are not walked: the amplitudes Kn, Km of its power law (exponent class
+    ``g``: rows ``E[g]``, ``F[g]``) are added to ``amp_n[g, j]``, ``amp_m[g, j]`` of the first such
+    bin, and :func:`_expand_amplitudes` turns the sums of all collisions into bins at once
+    (telescoping: exact to rounding).
     """
     thr = integer_below / count
     below = 0.0
@@ -287,7 +298,7 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
     p_prev = 0.0
     j = lf
     x = o
-    while j >= jlo and cc[x] < thr:
+    while j >= jlo and cc[x] < thr and held[j] < integer_below:
         d = fd[x]
         if d >= 0:
             gain_n[d] += count * fdn[x]
@@ -305,8 +316,8 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
         cj = cc[o + lf - j]
         pj = cp[o + lf - j]
     else:                                   # past the tables: the pure q2 law
-        cj = Kn * E[j] - C
-        pj = tot - Km * F[j] / Mlf
+        cj = Kn * E[g, j] - C
+        pj = tot - Km * F[g, j] / Mlf
     below += _put(count, wm, cj - n_prev, (pj - p_prev) * Mlf, medges, j, gain_n, gain_m)
     n_prev = cj
     p_prev = pj
@@ -318,9 +329,9 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
         p_prev = cp[x]
         j -= 1
     if j >= 0:
-        amp_n[j] += count * Kn
-        amp_m[j] += wm * Km
-        return below + wm * Km * F[0]
+        amp_n[g, j] += count * Kn
+        amp_m[g, j] += wm * Km
+        return below + wm * Km * F[g, 0]
     return below + wm * (tot - p_prev) * Mlf
 
 
@@ -339,15 +350,15 @@ def _expand_amplitudes(amp_n, amp_m, E, F, gain_n, gain_m):
             gain_m[j] += run_m * (F[j + 1] - F[j])
 
 
-def edge_powers(medges, q2):
-    """E_j = m_j^(q2/3) and F_j = m_j^((q2+3)/3) at the mass edges (see :func:`_tail_tables`)."""
+def edge_powers(medges, qa):
+    """E_j = m_j^(qa/3) and F_j = m_j^((qa+3)/3) at the mass edges (see :func:`_tail_tables`)."""
     medges = np.asarray(medges, dtype=np.float64)
-    return (np.ascontiguousarray(np.exp(q2 / 3.0 * np.log(medges))),
-            np.ascontiguousarray(np.exp((q2 + 3.0) / 3.0 * np.log(medges))))
+    return (np.ascontiguousarray(np.exp(qa / 3.0 * np.log(medges))),
+            np.ascontiguousarray(np.exp((qa + 3.0) / 3.0 * np.log(medges))))
 
 
 @njit(cache=True)
-def _event(Mt, mp, flr, flf, q, q2, medges, E, F, k_target, integer_below, count, gain_n, gain_m):
+def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain_n, gain_m):
     """Fragments of ``count`` identical collisions added to ``gain_n``/``gain_m`` (per bin), the
     reference path of :func:`fragment_bins` (the time loop precomputes the same tables once per
     pair of bins and calls :func:`_place_tail` itself).
@@ -394,12 +405,19 @@ def _event(Mt, mp, flr, flf, q, q2, medges, E, F, k_target, integer_below, count
     fdn = np.empty(m)
     fdm = np.empty(m)
     fd = np.empty(m, np.int64)
-    jlo, ja, C, tot, Kn, Km = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, cc, cp, fn, fp, fdn, fdm, fd)
-    amp_n = np.zeros(gain_n.size)
-    amp_m = np.zeros(gain_n.size)
-    b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F,
-                    integer_below, gain_n, gain_m, amp_n, amp_m)
-    _expand_amplitudes(amp_n, amp_m, E, F, gain_n, gain_m)
+    jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, cc, cp, fn, fp, fdn,
+                                               fdm, fd)
+    E = np.empty((1, medges.size))
+    F = np.empty((1, medges.size))
+    for j in range(medges.size):
+        E[0, j] = np.exp(qa / 3.0 * np.log(medges[j]))
+        F[0, j] = np.exp((qa + 3.0) / 3.0 * np.log(medges[j]))
+    amp_n = np.zeros((1, gain_n.size))
+    amp_m = np.zeros((1, gain_n.size))
+    held = np.zeros(gain_n.size)                # an isolated event: every bin counts as holding few
+    b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, 0,
+                    integer_below, held, gain_n, gain_m, amp_n, amp_m)
+    _expand_amplitudes(amp_n[0], amp_m[0], E[0], F[0], gain_n, gain_m)
     return Mlr, lr_bin, Mlf, below + b / count, stays
 
 
@@ -449,9 +467,8 @@ def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_sl
     qc = float(np.clip(q, *Q_RANGE))
     n = medges.size - 1
     gn, gm = np.zeros(n), np.zeros(n)
-    E, F = edge_powers(medges, float(small_slope))
     Mlr, lr_bin, Mlf, below, _ = _event(M_target, m_projectile, float(f_lr), float(f_lf), qc, float(small_slope),
-                                        medges, E, F, -1, float(integer_below), 1.0, gn, gm)
+                                        medges, -1, float(integer_below), 1.0, gn, gm)
     Mtot = M_target + m_projectile
     Mej = Mtot - Mlr
     if Mlf > 0 and Mej - Mlf > 0:
