@@ -1,7 +1,19 @@
-"""Boltzmann-style Monte-Carlo collisional evolution of the main belt and its families,
-and the inversion of a family's SFD for its parent-body size.
+"""Collisional evolution of the asteroid belt and its families, and the parent bodies of families.
 
-Filled by the collisional-model and inversion issues.
+* ``evolve(config, seeds=..., jobs=...)`` runs the Boltzmann-style Monte-Carlo collisional
+  model (after the Boulder code, Morbidelli et al. 2009) of one or more populations sharing
+  logarithmic size bins (:mod:`collisional.bins`): per step, collisions of every pair of bins
+  drawn from P_i N_k N_l (D_k + D_l)^2 / 4 dt, each turned into a largest remnant, a largest
+  fragment and a power-law tail by a ``fits`` relation (Sevecek et al. 2017, Eqs. 21-24, or
+  Morbidelli et al. 2009; :mod:`collisional.fragmentation`, :mod:`collisional.outcomes`), with
+  an exact mass budget, a small-size tail below the grid, dynamical decay and transport between
+  populations (:mod:`collisional.evolution`). The outcome of one collision of a pair of bins is
+  computed once per run; a step only draws the numbers of collisions. Seeds run in parallel
+  processes with ``jobs``. ``read_run`` reads the HDF5 file (:mod:`collisional.io`); the inputs
+  may be Boulder files (:mod:`collisional.boulder`, also the reader of Boulder's output).
+* ``invert`` fits scaled simulated SFDs (Durda et al. 2007 runs) or a parametric relation to an
+  observed family SFD for the parent-body diameter (:mod:`collisional.inverse`,
+  :mod:`collisional.family`, :mod:`collisional.family_data`).
 """
 
 # --- parent-body inversion (family SFDs) --------------------------------------------------------

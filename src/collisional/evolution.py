@@ -260,12 +260,12 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 
 @njit(cache=True)
 def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
-                 keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, mass_left, dlog,
+                 keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, dlog,
                  jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, cc, cp, fn, fp, fdn, fdm, fd):
     """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
     the target leaves its bin (its largest remnant lands in another bin, or there is none), the
-    remnant, the largest fragment and their bins, the mass per event that goes below the grid
-    outside the tail walk, the cratering mass loss of a remnant that stays, ln(1 + (m_p -
+    remnant, the largest fragment and their bins, the mass per event of fragments that go below
+    the grid outside the tail walk (``head_below``: not the remnant), the cratering mass loss of a remnant that stays, ln(1 + (m_p -
     M_ej)/M_t) (the shift of a staying remnant, for the edge-crossing fraction ``phi`` of
     :func:`_step_rates`), and the tail tables of :func:`collisional.outcomes._tail_tables`.
 
@@ -294,7 +294,6 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
         st = _lr_stays(Mlr, Mt[i], me, k)
         stays[i] = st
         Mlr_o[i], Mlf_o[i], Mej_o[i] = Mlr, Mlf, Mej
-        mass_left[i] = max(Mej - mp[i], 0.0) if st else Mt[i]
         dlog[i] = np.log1p((mp[i] - Mej) / Mt[i]) if st else 0.0
         keep[i] = True
         if skip_adding and G[i] < 0:
@@ -311,8 +310,6 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
         lrb = -2
         if Mlr > 0.0:
             lrb = k if st else _bin_of_mass(Mlr, me, k)
-            if lrb == -1:
-                hb += Mlr
         lr_bin[i] = lrb
         Mrest = max(Mej - Mlf, 0.0)
         lfb = -1
@@ -344,7 +341,33 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
 
 
 @njit(cache=True)
-def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, lnr, rate, phi,
+def _subbin_slopes(N, ln_ratio):
+    """Local slope d ln N_bin / d ln m of every bin from its neighbours' counts (central;
+    one-sided at the ends and next to empty bins; 0 where undetermined), limited to [-3, 3];
+    ``ln_ratio`` = ln(bin mass ratio)."""
+    P, n = N.shape
+    s = np.zeros((P, n))
+    for p in range(P):
+        for k in range(n):
+            if N[p, k] <= 0.0:
+                continue
+            lk = np.log(N[p, k])
+            down = k > 0 and N[p, k - 1] > 0.0
+            up = k < n - 1 and N[p, k + 1] > 0.0
+            if down and up:
+                v = 0.5 * (np.log(N[p, k + 1]) - np.log(N[p, k - 1])) / ln_ratio
+            elif down:
+                v = (lk - np.log(N[p, k - 1])) / ln_ratio
+            elif up:
+                v = (np.log(N[p, k + 1]) - lk) / ln_ratio
+            else:
+                v = 0.0
+            s[p, k] = min(max(v, -3.0), 3.0)
+    return s
+
+
+@njit(cache=True)
+def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, ln_ratio, lnr, rate, phi,
                 leaving, crossing, craters):
     """Expected collisions per unit time of every pair, P N_k N_l (D_k + D_l)^2 / 4 (``sig``
     holds P (D_k + D_l)^2 / 4; N(N-1)/2 pairs within one bin; 0 unless a body is on each side),
@@ -352,8 +375,9 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
     crosses a bin edge.
 
     Within a bin the bodies are taken as distributed like exp(s mu), mu = ln(m / lower edge) in
-    [0, L], L = ln(bin mass ratio) (``lnr``), with s = ``subslope`` the local slope d ln N_bin /
-    d ln m of the bin counts (a second-order, MUSCL-like reconstruction; s = 0 is log-uniform).
+    [0, L], L = ln(bin mass ratio) (``lnr``), with s the local slope d ln N_bin / d ln m of the
+    bin counts (:func:`_subbin_slopes`; a second-order, MUSCL-like reconstruction; s = 0 is
+    log-uniform).
     A cratering event that shrinks its target by delta = ln(M_t/M_lr) then moves it across the
     lower edge with probability (exp(s delta) - 1)/(exp(s L) - 1) (phi < 0); accretion moves it
     across the upper edge likewise (phi > 0). This upwind flux replaces a drift of the bin's mean.
@@ -363,6 +387,7 @@ def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, subslope, l
     cross an edge; ``craters``, the cratering events whose remnant stays.
     """
     P, n = N.shape
+    subslope = _subbin_slopes(N, ln_ratio)
     den_lo = np.empty((P, n))
     den_hi = np.empty((P, n))
     for t in range(P):
@@ -403,19 +428,23 @@ APPLY_CHUNKS = 2
 
 
 @njit(cache=True, parallel=True)
-def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below, mass_left,
+def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below,
            jlo, ja, C, tot, Kn, Km, cls, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, cls_pop, integer_below,
-           N, mean, tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
+           mean, tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
     """Add the fragments of every realised collision to the target populations' bins (the
     per-pair outcomes of :func:`_pair_static`), remove targets that leave and projectiles from
     their bins (``removed``; tail projectiles' mass to ``tail_in``), move the ``cross`` remnants
     of cratering events that cross a bin edge, and book the erosion of staying remnants
     (``eroded``).
 
-    The outcomes are those of the bins' nominal bodies (M_t, m_p). The bodies removed have the
-    bins' current mean masses, so every mass the collision puts anywhere is scaled by
-    (mean M_t + mean m_p)/(M_t + m_p) when the target leaves, and by (mean m_p)/m_p when its
-    remnant stays (its ejecta then scale with the projectile): the mass budget closes exactly.
+    The outcomes are those of the bins' nominal bodies (M_t, m_p); the bodies removed have the
+    bins' current mean masses. The difference goes to the largest remnant (a target lighter
+    than nominal leaves a lighter remnant, its fragments are those of the nominal body), or, if
+    there is no remnant to take it (no remnant, or it would lose more than half its mass), to
+    the largest fragment on the same terms, or else every mass the collision puts anywhere is
+    scaled by (mean M_t + mean m_p)/(M_t + m_p). A
+    remnant that stays in its bin changes the bin's mass by mean m_p - M_ej. The mass budget
+    closes exactly; fragment groups keep their mean masses inside their bins.
     The power-law parts of the tails are summed per exponent class ``cls`` (rows of ``E``, ``F``;
     class c belongs to population ``cls_pop[c]``) and expanded into bins once.
     """
@@ -435,7 +464,7 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
         lo = idx.size * ch // nch
         hi = idx.size * (ch + 1) // nch
         cur = -1
-        me, Nt = medges[0], N[0]
+        me = medges[0]
         g_n, g_m, a_n, a_m = gn[ch, 0], gm[ch, 0], an[ch], am[ch]
         for ii in range(lo, hi):
             i = idx[ii]
@@ -443,7 +472,7 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
             t, p, k, g = tp[i], pp[i], K[i], G[i]
             if t != cur:                   # pairs are ordered by target population
                 cur = t
-                me, Nt = medges[t], N[t]
+                me = medges[t]
                 g_n, g_m = gn[ch, t], gm[ch, t]
             m_p = mean[p, g] if g >= 0 else tail_mass[p, L[i]]
             if g >= 0:
@@ -451,30 +480,41 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
             else:
                 ti[ch, p] += c * m_p
             st = stays[i]
-            if st:
-                s = m_p / mp[i]
+            m_t = mean[t, k]
+            wm = c                                  # mass weight of the fragments
+            m_lf = Mlf[i]
+            if st:                                  # the remnant stays: the bin's mass changes
+                g_m[k] += c * (m_p - Mej[i])
+                er[ch, t, k] += c * max(Mej[i] - m_p, 0.0)
             else:
-                s = (mean[t, k] + m_p) / (Mt[i] + mp[i])
                 rm[ch, t, k] += c
-            wm = c * s
-            if st:
-                g_m[k] += wm * (mp[i] - Mej[i])
-                er[ch, t, k] += wm * mass_left[i]
-            elif lr_bin[i] >= 0:
-                g_n[lr_bin[i]] += c
-                g_m[lr_bin[i]] += wm * Mlr[i]
+                d = m_t + m_p - Mt[i] - mp[i]
+                m_lr = Mlr[i] + d
+                if Mlr[i] <= 0.0 or m_lr < 0.5 * Mlr[i]:        # no remnant to take the difference:
+                    m_lr = Mlr[i]
+                    if lf_bin[i] >= 0 and Mlf[i] + d >= 0.5 * Mlf[i]:      # the largest fragment
+                        m_lf = Mlf[i] + d
+                    else:                                           # or all, in proportion
+                        wm = c * (m_t + m_p) / (Mt[i] + mp[i])
+                        m_lr = Mlr[i] * wm / c
+                        m_lf = Mlf[i] * wm / c
+                if lr_bin[i] >= 0:
+                    g_n[lr_bin[i]] += c
+                    g_m[lr_bin[i]] += c * m_lr
+                elif lr_bin[i] == -1:
+                    bl[ch, t] += c * m_lr
             b_ = wm * head_below[i]
             f = lf_bin[i]
             if f >= 0:
                 g_n[f] += c
-                g_m[f] += wm * Mlf[i]
+                g_m[f] += c * m_lf
                 if offsets[i + 1] > offsets[i]:
                     b_ += _place_tail(c, wm, Mlf[i], f, jlo[i], ja[i], C[i], tot[i], Kn[i], Km[i], offsets[i], cc, cp,
-                                      fn, fp, fdn, fdm, fd, me, E, F, cls[i], integer_below, Nt, g_n, g_m, a_n, a_m)
+                                      fn, fp, fdn, fdm, fd, me, E, F, cls[i], integer_below, g_n, g_m, a_n, a_m)
             bl[ch, t] += b_
             x = cross[i]
             if st and x > 0.0:
-                m_lr = mean[t, k] + s * (mp[i] - Mej[i])     # the remnant of one event
+                m_lr = m_t + m_p - Mej[i]               # the remnant of one event
                 if phi[i] < 0.0:                       # crosses the lower edge, at the edge's mass
                     mu = min(m_lr, me[k] * (1.0 - 1e-12))
                     dest = k - 1
@@ -607,6 +647,50 @@ def _draw_counts(rate, phi, dt, u, counts, cross):
                 cross[i] = min(fx, c)
 
 
+@njit(cache=True)
+def _tail_counts(N, lc, De0, De1, Dedges, depth, smin, smax, integer_below, out, slopes):
+    """Bodies in the tail bins (edges ``Dedges``, the deepest ``depth[p]`` used) of every population
+    whose smallest bin is occupied: N(>D) = A D^s below the grid, s the least-squares slope of
+    ln N_k against ln D_k (bin centres ``lc``) over the occupied bins of the fit window (-2.5 with
+    fewer than three), limited to [smin, smax], and A matching the fitted line at bin 0 (lower
+    edges De0, De1); whole bodies below ``integer_below``."""
+    P, T = out.shape
+    m = lc.size
+    for p in range(P):
+        d = depth[p]
+        if d == 0 or N[p, 0] < 1.0:
+            continue
+        k = 0
+        sx = 0.0
+        sy = 0.0
+        for j in range(m):
+            if N[p, j] > 0.0:
+                k += 1
+                sx += lc[j]
+                sy += np.log(N[p, j])
+        if k >= 3:
+            mx = sx / k
+            my = sy / k
+            sxy = 0.0
+            sxx = 0.0
+            for j in range(m):
+                if N[p, j] > 0.0:
+                    dx = lc[j] - mx
+                    sxy += dx * (np.log(N[p, j]) - my)
+                    sxx += dx * dx
+            s = sxy / sxx
+            N0 = np.exp(my + s * (lc[0] - mx))
+        else:
+            s = -2.5
+            N0 = N[p, 0]
+        s = min(max(s, smin), smax)
+        slopes[p] = s
+        A = N0 / (De0 ** s - De1 ** s)
+        for j in range(T - d, T):
+            c = A * (Dedges[p, j] ** s - Dedges[p, j + 1] ** s)
+            out[p, j] = np.floor(c + 0.5) if c < integer_below else c
+
+
 # --------------------------------------------------------------------------------------------
 @dataclass
 class SeedResult:
@@ -663,7 +747,6 @@ class PairTable:
     lr_bin: np.ndarray
     lf_bin: np.ndarray
     head_below: np.ndarray
-    mass_left: np.ndarray
     dlog: np.ndarray
     jlo: np.ndarray
     ja: np.ndarray
@@ -701,7 +784,6 @@ class Engine:
         self.m_nominal = np.stack([g.nominal_mass(r) for r in self.rho])
         self.D_nominal = sphere_diameter(self.m_nominal, self.rho[:, None])
         self.lnr = np.log(self.medges[:, 1] / self.medges[:, 0])
-        self.decay_rate = self._decay_rate()
         self._build_tails()
         self._build_pairs()
         self._static = None
@@ -741,38 +823,14 @@ class Engine:
         self.j_fit = max(1, min(n - 1, int(round(tail.fit_decades * math.log(10.0) / math.log(r)))))
 
     def tail_counts(self, N):
-        """Bodies in each tail bin (populations x T) extrapolated from the smallest bins."""
-        T, tail = self.T, self.spec.tail
-        out = np.zeros((self.npop, T))
-        if T == 0:
-            return out, np.full(self.npop, np.nan)
-        g = self.spec.grid
-        De = g.edges
-        slopes = np.full(self.npop, np.nan)
-        lc = np.log(g.centers[: self.j_fit + 1])
-        for p in range(self.npop):
-            d = int(self.tail_depth[p])
-            if d == 0 or N[p, 0] < 1.0:
-                continue
-            w = N[p, : self.j_fit + 1]
-            ok = w > 0
-            if np.count_nonzero(ok) >= 3:
-                # least-squares slope of log N_k against log D_k over the fit window; per-bin
-                # counts of log bins have the cumulative slope
-                xk, yk = lc[ok], np.log(w[ok])
-                dx = xk - xk.mean()
-                s = float(dx @ (yk - yk.mean()) / (dx @ dx))
-                N0 = math.exp(yk.mean() + s * (lc[0] - xk.mean()))
-            else:
-                s, N0 = -2.5, N[p, 0]
-            s = min(max(s, tail.slope_range[0]), tail.slope_range[1])
-            slopes[p] = s
-            A = N0 / (De[0] ** s - De[1] ** s)           # N(>D) = A D^s, matching the fit at bin 0
-            e = self.tail_Dedges[p]
-            cnt = A * (e[:-1] ** s - e[1:] ** s)
-            cnt = np.where(cnt < INTEGER_BELOW, np.floor(cnt + 0.5), cnt)
-            cnt[: T - d] = 0.0                            # this population's tail is shallower
-            out[p] = cnt
+        """Bodies in each tail bin (populations x T) extrapolated from the smallest bins, and the
+        tail slopes (NaN where a population has no tail)."""
+        out, slopes = np.zeros((self.npop, self.T)), np.full(self.npop, np.nan)
+        if self.T:
+            g = self.spec.grid
+            _tail_counts(N, np.log(g.centers[: self.j_fit + 1]), float(g.edges[0]), float(g.edges[1]),
+                         self.tail_Dedges, self.tail_depth, float(self.spec.tail.slope_range[0]),
+                         float(self.spec.tail.slope_range[1]), INTEGER_BELOW, out, slopes)
         return out, slopes
 
     # ---- pairs ------------------------------------------------------------------------------
@@ -824,7 +882,7 @@ class Engine:
         self._static_pass(args, offsets, fill=False)
         offsets = np.cumsum(offsets)
         out = self._static_pass(args, offsets, fill=True)
-        names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "mass_left", "dlog",
+        names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "dlog",
                  "jlo", "ja", "C", "tot", "Kn", "Km", "qa", "cc", "cp", "fn", "fp", "fdn", "fdm", "fd")
         d = dict(zip(names, out))
         d.pop("keep")
@@ -871,45 +929,27 @@ class Engine:
         m = args[0].size
         total = int(offsets[-1]) if fill else 0
         scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int64, np.int64, float, float,
-                                            float, np.int64, np.int64, float, float, float, float, float)]
+                                            np.int64, np.int64, float, float, float, float, float)]
         tabs = [np.zeros(total) for _ in range(6)] + [np.zeros(total, np.int64)]
         _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
                      bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, *tabs)
         return scal + tabs
 
-    def _subbin_slopes(self, N):
-        """Local slope d ln N_bin / d ln m of every bin from its neighbours' counts (central;
-        one-sided at the ends and next to empty bins; 0 where undetermined), limited to [-3, 3]."""
-        lnr = math.log(self.spec.grid.mass_ratio)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lnN = np.where(N > 0, np.log(np.where(N > 0, N, 1.0)), np.nan)
-        down = np.full_like(lnN, np.nan)
-        up = np.full_like(lnN, np.nan)
-        down[:, 1:] = (lnN[:, 1:] - lnN[:, :-1]) / lnr
-        up[:, :-1] = (lnN[:, 1:] - lnN[:, :-1]) / lnr
-        s = np.where(np.isfinite(down) & np.isfinite(up), 0.5 * (down + up),
-                     np.where(np.isfinite(down), down, np.where(np.isfinite(up), up, 0.0)))
-        return np.ascontiguousarray(np.clip(s, -3.0, 3.0))
-
-    def _decay_rate(self):
-        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D) at the nominal D;
-        bins outside a decay table that may not be extrapolated are listed in ``_decay_outside``
-        (an error once they hold bodies)."""
+    def _decay_rate(self, D, N):
+        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D) at the bins' mean
+        diameters D (the Boulder code's current radii)."""
         lam = np.zeros((self.npop, self.n))
-        self._decay_outside = np.zeros((self.npop, self.n), np.bool_)
         for p, pop in enumerate(self.spec.populations):
-            if pop.decay is None:
+            occ = N[p] > 0
+            if pop.decay is None or not np.any(occ):
                 continue
-            D = self.D_nominal[p]
             if isinstance(pop.decay, DecayTable):
-                if not pop.decay_extrapolate:
-                    self._decay_outside[p] = (D < pop.decay.diameter[0]) | (D > pop.decay.diameter[-1])
-                tau = pop.decay(D, extrapolate=True)
+                tau = pop.decay(D[p][occ], extrapolate=pop.decay_extrapolate)
             else:
-                tau = np.asarray(pop.decay(D), float)
+                tau = np.asarray(pop.decay(D[p][occ]), float)
             if np.any(~(tau > 0)):
                 raise ValueError(f"population {pop.name!r}: decay time tau(D) must be > 0")
-            lam[p] = 1.0 / tau
+            lam[p][occ] = 1.0 / tau
         return lam
 
     def _population_decay(self, t0, t1):
@@ -946,9 +986,9 @@ class Engine:
         gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
         below, tail_in = np.zeros(P), np.zeros(P)
         _apply(counts, cross, phi, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.Mt, pt.mp, pt.stays, pt.Mlr, pt.Mlf, pt.Mej,
-               pt.lr_bin, pt.lf_bin, pt.head_below, pt.mass_left, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km, pt.cls,
+               pt.lr_bin, pt.lf_bin, pt.head_below, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km, pt.cls,
                pt.offsets, pt.cc, pt.cp, pt.fn, pt.fp, pt.fdn, pt.fdm, pt.fd, self.medges, pt.E, pt.F, pt.cls_pop,
-               float(spec.integer_below), N, mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+               float(spec.integer_below), mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
         removed += n_dec
         newN = N - removed + gain_n
         newM = M - removed * mean + gain_m
@@ -1024,19 +1064,17 @@ class Engine:
         wall0 = _time.perf_counter()
         pt = self.outcomes(self.fragmentation)
         rate, phi = np.empty(pt.tp.size), np.empty(pt.tp.size)
-        lam_dec = self.decay_rate
         while i_out < T_out:
             if steps >= num.max_steps:
                 raise RuntimeError(f"run stopped at t = {t / YEAR:.6g} yr after {steps} steps (numerics.max_steps)")
-            if np.any(self._decay_outside & (N > 0)):
-                self._decay_rate_error(N)
             mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), self.m_nominal)
+            lam_dec = self._decay_rate(sphere_diameter(mean, self.rho[:, None]), N)
             Next = np.concatenate((self.tail_counts(N)[0], N), axis=1)
             # expected bodies leaving each bin per unit time (targets whose remnant lands elsewhere,
             # projectiles, crossings, decay): gates the number-loss check
             leaving, crossing, craters = (np.zeros((P, n)) for _ in range(3))
             _step_rates(pt.sig, pt.is_self, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.stays, pt.dlog, N, Next,
-                        self._subbin_slopes(N), self.lnr, rate, phi, leaving, crossing, craters)
+                        math.log(spec.grid.mass_ratio), self.lnr, rate, phi, leaving, crossing, craters)
             leaving += crossing + lam_dec * N
             with np.errstate(divide="ignore", invalid="ignore"):
                 c_rate = np.where(N >= 1, crossing / np.where(N >= 1, N, 1.0), 0.0).max(initial=0.0)
@@ -1132,11 +1170,6 @@ class Engine:
         rec["Q_over_QD"], rec["M_lr_over_M_tot"], rec["M_lf_over_M_tot"] = pt.x[idx], flr, flf
         rec["q"], rec["count"] = pt.q[idx], counts[idx]
         out.append(rec)
-
-    def _decay_rate_error(self, N):
-        p = int(np.flatnonzero(np.any(self._decay_outside & (N > 0), axis=1))[0])
-        pop = self.spec.populations[p]
-        pop.decay(self.D_nominal[p][N[p] > 0], extrapolate=False)     # raises, naming the range
 
     def _diagnose_small_step(self, t, dt, failure):
         return (f"step size fell below numerics.dt_min = {self.spec.numerics.dt_min / YEAR:g} yr at "

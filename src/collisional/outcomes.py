@@ -275,18 +275,16 @@ def _put(count, wm, dn, dm, medges, j, gain_n, gain_m):
 
 @njit(cache=True, inline="always")
 def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, g,
-                integer_below, held, gain_n, gain_m, amp_n, amp_m):
+                integer_below, gain_n, gain_m, amp_n, amp_m):
     """Add the tails of ``count`` identical collisions (tables of :func:`_tail_tables` at offset
     ``o``; masses weighted by ``wm``, numbers by ``count``) to ``gain_n``/``gain_m``; returns the
     mass below the grid.
 
     Where the number of bodies the ``count`` events put into the bins so far is below
-    ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) and the bin
-    holds fewer than ``integer_below`` bodies (``held``, the target population's counts; zeros
-    for an isolated event) the floored walk applies: whole bodies per event, each group with
-    the exact mass of the power law between its cut diameters. From the first bin past either
-    threshold the continuous tail applies (that bin takes what the floored walk left above its
-    lower edge): whole bodies matter where a bin holds few, as for the bins' own counts. Bins j <= ``ja`` of the
+    ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) the floored walk
+    applies: whole bodies per event, each group with the exact mass of the power law between
+    its cut diameters. From the first bin past that threshold the continuous tail applies
+    (that bin takes what the floored walk left above its lower edge). Bins j <= ``ja`` of the
     continuous tail are not walked: the amplitudes Kn, Km of its power law (exponent class
     ``g``: rows ``E[g]``, ``F[g]``) are added to ``amp_n[g, j]``, ``amp_m[g, j]`` of the first such
     bin, and :func:`_expand_amplitudes` turns the sums of all collisions into bins at once
@@ -298,7 +296,7 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
     p_prev = 0.0
     j = lf
     x = o
-    while j >= jlo and cc[x] < thr and held[j] < integer_below:
+    while j >= jlo and cc[x] < thr:
         d = fd[x]
         if d >= 0:
             gain_n[d] += count * fdn[x]
@@ -414,9 +412,8 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
         F[0, j] = np.exp((qa + 3.0) / 3.0 * np.log(medges[j]))
     amp_n = np.zeros((1, gain_n.size))
     amp_m = np.zeros((1, gain_n.size))
-    held = np.zeros(gain_n.size)                # an isolated event: every bin counts as holding few
     b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, 0,
-                    integer_below, held, gain_n, gain_m, amp_n, amp_m)
+                    integer_below, gain_n, gain_m, amp_n, amp_m)
     _expand_amplitudes(amp_n[0], amp_m[0], E[0], F[0], gain_n, gain_m)
     return Mlr, lr_bin, Mlf, below + b / count, stays
 
