@@ -46,7 +46,8 @@ from numba import njit, prange
 
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
-from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, _bin_of_mass, _expand_amplitudes,
+from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, _bin_of_mass,
+                                  _expand_amplitudes, _pack_tables,
                                   _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
                                   edge_powers)
 
@@ -261,7 +262,7 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 @njit(cache=True)
 def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
                  keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, dlog,
-                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, cc, cp, fn, fp, fdn, fdm, fd):
+                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, tab):
     """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
     the target leaves its bin (its largest remnant lands in another bin, or there is none), the
     remnant, the largest fragment and their bins, the mass per event of fragments that go below
@@ -332,10 +333,7 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
             jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i], qa_o[i] = jlo, ja, C, tot, Kn, Km, qa
             length = lfb - jlo + 1
             if fill:
-                o = offsets[i]
-                for x in range(length):
-                    cc[o + x], cp[o + x], fn[o + x], fp[o + x] = scc[x], scp[x], sfn[x], sfp[x]
-                    fdn[o + x], fdm[o + x], fd[o + x] = sdn[x], sdm[x], sfd[x]
+                _pack_tables(scc, scp, sfn, sfp, sdn, sdm, sfd, length, tab, offsets[i])
         if not fill:
             offsets[i + 1] = length
 
@@ -428,9 +426,8 @@ APPLY_CHUNKS = 2
 
 
 @njit(cache=True, parallel=True)
-def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_bin, lf_bin, head_below,
-           jlo, ja, C, tot, Kn, Km, cls, offsets, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, cls_pop, integer_below,
-           mean, tail_mass, gain_n, gain_m, below, removed, tail_in, eroded):
+def _apply(count, cross, phi, pf, pi, tab, medges, E, F, cls_pop, integer_below, mean, tail_mass, gain_n, gain_m,
+           below, removed, tail_in, eroded):
     """Add the fragments of every realised collision to the target populations' bins (the
     per-pair outcomes of :func:`_pair_static`), remove targets that leave and projectiles from
     their bins (``removed``; tail projectiles' mass to ``tail_in``), move the ``cross`` remnants
@@ -445,8 +442,11 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
     scaled by (mean M_t + mean m_p)/(M_t + m_p). A
     remnant that stays in its bin changes the bin's mass by mean m_p - M_ej. The mass budget
     closes exactly; fragment groups keep their mean masses inside their bins.
-    The power-law parts of the tails are summed per exponent class ``cls`` (rows of ``E``, ``F``;
-    class c belongs to population ``cls_pop[c]``) and expanded into bins once.
+    Per pair, ``pf`` holds (M_t, m_p, M_lr, M_lf, M_ej, head_below, C, tot, Kn, Km) and ``pi``
+    (target and projectile population, K, L, G, lr_bin, lf_bin, jlo, ja, exponent class, stays,
+    first table row, table rows) of :class:`PairTable`, one record per pair. The power-law parts
+    of the tails are summed per exponent class (rows of ``E``, ``F``; class c belongs to
+    population ``cls_pop[c]``) and expanded into bins once.
     """
     P, n = gain_n.shape
     ncl = E.shape[0]
@@ -469,52 +469,53 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
         for ii in range(lo, hi):
             i = idx[ii]
             c = count[i]
-            t, p, k, g = tp[i], pp[i], K[i], G[i]
+            t, p, k, g = pi[i, 0], pi[i, 1], pi[i, 2], pi[i, 4]
             if t != cur:                   # pairs are ordered by target population
                 cur = t
                 me = medges[t]
                 g_n, g_m = gn[ch, t], gm[ch, t]
-            m_p = mean[p, g] if g >= 0 else tail_mass[p, L[i]]
+            Mt, mp, Mlr, Mlf, Mej = pf[i, 0], pf[i, 1], pf[i, 2], pf[i, 3], pf[i, 4]
+            lr, f = pi[i, 5], pi[i, 6]
+            m_p = mean[p, g] if g >= 0 else tail_mass[p, pi[i, 3]]
             if g >= 0:
                 rm[ch, p, g] += c
             else:
                 ti[ch, p] += c * m_p
-            st = stays[i]
+            st = pi[i, 10] != 0
             m_t = mean[t, k]
             wm = c                                  # mass weight of the fragments
-            m_lf = Mlf[i]
+            m_lf = Mlf
             if st:                                  # the remnant stays: the bin's mass changes
-                g_m[k] += c * (m_p - Mej[i])
-                er[ch, t, k] += c * max(Mej[i] - m_p, 0.0)
+                g_m[k] += c * (m_p - Mej)
+                er[ch, t, k] += c * max(Mej - m_p, 0.0)
             else:
                 rm[ch, t, k] += c
-                d = m_t + m_p - Mt[i] - mp[i]
-                m_lr = Mlr[i] + d
-                if Mlr[i] <= 0.0 or m_lr < 0.5 * Mlr[i]:        # no remnant to take the difference:
-                    m_lr = Mlr[i]
-                    if lf_bin[i] >= 0 and Mlf[i] + d >= 0.5 * Mlf[i]:      # the largest fragment
-                        m_lf = Mlf[i] + d
-                    else:                                           # or all, in proportion
-                        wm = c * (m_t + m_p) / (Mt[i] + mp[i])
-                        m_lr = Mlr[i] * wm / c
-                        m_lf = Mlf[i] * wm / c
-                if lr_bin[i] >= 0:
-                    g_n[lr_bin[i]] += c
-                    g_m[lr_bin[i]] += c * m_lr
-                elif lr_bin[i] == -1:
+                d = m_t + m_p - Mt - mp
+                m_lr = Mlr + d
+                if Mlr <= 0.0 or m_lr < 0.5 * Mlr:          # no remnant to take the difference:
+                    m_lr = Mlr
+                    if f >= 0 and Mlf + d >= 0.5 * Mlf:     # the largest fragment
+                        m_lf = Mlf + d
+                    else:                                   # or all, in proportion
+                        wm = c * (m_t + m_p) / (Mt + mp)
+                        m_lr = Mlr * wm / c
+                        m_lf = Mlf * wm / c
+                if lr >= 0:
+                    g_n[lr] += c
+                    g_m[lr] += c * m_lr
+                elif lr == -1:
                     bl[ch, t] += c * m_lr
-            b_ = wm * head_below[i]
-            f = lf_bin[i]
+            b_ = wm * pf[i, 5]
             if f >= 0:
                 g_n[f] += c
                 g_m[f] += c * m_lf
-                if offsets[i + 1] > offsets[i]:
-                    b_ += _place_tail(c, wm, Mlf[i], f, jlo[i], ja[i], C[i], tot[i], Kn[i], Km[i], offsets[i], cc, cp,
-                                      fn, fp, fdn, fdm, fd, me, E, F, cls[i], integer_below, g_n, g_m, a_n, a_m)
+                if pi[i, 12] > 0:
+                    b_ += _place_tail(c, wm, Mlf, f, pi[i, 7], pi[i, 8], pf[i, 6], pf[i, 7], pf[i, 8], pf[i, 9], pi[i, 11],
+                                      tab, me, E, F, pi[i, 9], integer_below, g_n, g_m, a_n, a_m)
             bl[ch, t] += b_
             x = cross[i]
             if st and x > 0.0:
-                m_lr = m_t + m_p - Mej[i]               # the remnant of one event
+                m_lr = m_t + m_p - Mej                 # the remnant of one event
                 if phi[i] < 0.0:                       # crosses the lower edge, at the edge's mass
                     mu = min(m_lr, me[k] * (1.0 - 1e-12))
                     dest = k - 1
@@ -523,13 +524,13 @@ def _apply(count, cross, phi, tp, pp, K, L, G, Mt, mp, stays, Mlr, Mlf, Mej, lr_
                     dest = k + 1 if k + 1 < n else -2
                 if dest == -2:
                     continue
-                gn[ch, t, k] -= x
-                gm[ch, t, k] -= x * mu
+                g_n[k] -= x
+                g_m[k] -= x * mu
                 if dest < 0:
                     bl[ch, t] += x * mu
                 else:
-                    gn[ch, t, dest] += x
-                    gm[ch, t, dest] += x * mu
+                    g_n[dest] += x
+                    g_m[dest] += x * mu
     for ch in range(nch):
         gain_n += gn[ch]
         gain_m += gm[ch]
@@ -721,9 +722,10 @@ class PairTable:
     population, bin (``K``; ``G`` the projectile's bin, < 0 in the tail, ``L`` = G + tail depth),
     nominal masses ``Mt``, ``mp`` [kg] and diameters ``Dt``, ``Dp`` [m], x = Q/Q*_D, the relation's
     (f_lr, f_lf, q), ``sig`` = P_i (D_t + D_p)^2 / 4 [1/s], and the per-event placement of
-    :func:`_pair_static` (remnant, largest fragment, tail tables at ``offsets``, the exponent
+    :func:`_pair_static` (remnant, largest fragment, tail tables ``tab`` from row ``offsets``, the exponent
     class ``cls`` of the tail's power law with its edge powers ``E``, ``F`` and population
-    ``cls_pop``; ``big``: the pairs whose targets are large enough to be listed as breakups)."""
+    ``cls_pop``; ``big``: the pairs whose targets are large enough to be listed as breakups;
+    ``pf``, ``pi``: the per-pair values :func:`_apply` reads, one record per pair)."""
 
     tp: np.ndarray
     pp: np.ndarray
@@ -761,13 +763,9 @@ class PairTable:
     cls_pop: np.ndarray
     big: np.ndarray
     offsets: np.ndarray
-    cc: np.ndarray
-    cp: np.ndarray
-    fn: np.ndarray
-    fp: np.ndarray
-    fdn: np.ndarray
-    fdm: np.ndarray
-    fd: np.ndarray
+    tab: np.ndarray
+    pf: np.ndarray
+    pi: np.ndarray
 
 
 class Engine:
@@ -846,7 +844,7 @@ class Engine:
                 mask = (G < kk) | ((G == kk) & (p >= t))
                 k_, l_ = kk[mask], ll[mask]
                 tp.append(np.full(k_.size, t)), pp.append(np.full(k_.size, p)), K.append(k_), L.append(l_)
-        cat = (lambda xs, dt=np.int64: np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt))
+        cat = (lambda xs, dt=np.int32: np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt))
         self.ptp, self.ppp, self.pK, self.pL = cat(tp), cat(pp), cat(K), cat(L)
         self.pG = self.pL - T
         self.p_self = (self.ptp == self.ppp) & (self.pG == self.pK)
@@ -883,7 +881,7 @@ class Engine:
         offsets = np.cumsum(offsets)
         out = self._static_pass(args, offsets, fill=True)
         names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "dlog",
-                 "jlo", "ja", "C", "tot", "Kn", "Km", "qa", "cc", "cp", "fn", "fp", "fdn", "fdm", "fd")
+                 "jlo", "ja", "C", "tot", "Kn", "Km", "qa", "tab")
         d = dict(zip(names, out))
         d.pop("keep")
         # exponent classes of the power-law tails: q2 of every population, then each (population, q)
@@ -894,13 +892,18 @@ class Engine:
         cls_q = [q2] * self.npop + [k for _, k in shallow]
         index = {c: i + self.npop for i, c in enumerate(shallow)}
         d["cls"] = np.array([index[(int(t), float(k))] if np.isfinite(k) else int(t) for t, k in zip(args[0], key)],
-                            dtype=np.int64)
+                            dtype=np.int32)
         EF = [edge_powers(self.medges[t], qa) for t, qa in zip(cls_pop, cls_q)]
         d["E"], d["F"] = (np.ascontiguousarray(np.stack(x)) for x in zip(*EF))
         d["cls_pop"] = cls_pop
         pairs = dict(tp=tp, pp=pp, K=K, L=L, G=self.pG, is_self=self.p_self, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf,
                      q=q, sig=self.pP * 0.25 * (Dt + Dp) ** 2)
         d["big"] = np.flatnonzero(pairs["Dt"][sel] >= spec.breakup_d_min)
+        d["pf"] = np.ascontiguousarray(np.stack([args[3], args[4]] + [d[k] for k in ("Mlr", "Mlf", "Mej", "head_below",
+                                                                                      "C", "tot", "Kn", "Km")], axis=1))
+        d["pi"] = np.ascontiguousarray(np.stack(
+            [pairs[k][sel] for k in ("tp", "pp", "K", "L", "G")] + [d[k] for k in ("lr_bin", "lf_bin", "jlo", "ja", "cls")]
+            + [d["stays"], offsets[:-1], np.diff(offsets)], axis=1).astype(np.int32))
         table = PairTable(offsets=offsets, Mt=args[3], mp=args[4],
                           **{k: np.ascontiguousarray(v[sel]) for k, v in pairs.items()}, **d)
         self._static = (frag, table)
@@ -928,12 +931,12 @@ class Engine:
     def _static_pass(self, args, offsets, *, fill):
         m = args[0].size
         total = int(offsets[-1]) if fill else 0
-        scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int64, np.int64, float, float,
-                                            np.int64, np.int64, float, float, float, float, float)]
-        tabs = [np.zeros(total) for _ in range(6)] + [np.zeros(total, np.int64)]
+        scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int32, np.int32, float, float,
+                                            np.int32, np.int32, float, float, float, float, float)]
+        tab = np.zeros((total, TABLE_COLUMNS))
         _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
-                     bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, *tabs)
-        return scal + tabs
+                     bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, tab)
+        return scal + [tab]
 
     def _decay_rate(self, D, N):
         """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D) at the bins' mean
@@ -985,10 +988,8 @@ class Engine:
         spec, P, n = self.spec, self.npop, self.n
         gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
         below, tail_in = np.zeros(P), np.zeros(P)
-        _apply(counts, cross, phi, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.Mt, pt.mp, pt.stays, pt.Mlr, pt.Mlf, pt.Mej,
-               pt.lr_bin, pt.lf_bin, pt.head_below, pt.jlo, pt.ja, pt.C, pt.tot, pt.Kn, pt.Km, pt.cls,
-               pt.offsets, pt.cc, pt.cp, pt.fn, pt.fp, pt.fdn, pt.fdm, pt.fd, self.medges, pt.E, pt.F, pt.cls_pop,
-               float(spec.integer_below), mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+        _apply(counts, cross, phi, pt.pf, pt.pi, pt.tab, self.medges, pt.E, pt.F, pt.cls_pop, float(spec.integer_below),
+               mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
         removed += n_dec
         newN = N - removed + gain_n
         newM = M - removed * mean + gain_m

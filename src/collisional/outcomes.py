@@ -154,6 +154,8 @@ def _lr_stays(Mlr, Mt, medges, k_target):
 
 #: ``_tail_tables`` code of a tail bin that emits nothing in the floored walk.
 NO_GROUP = -3
+#: Columns of the packed tail tables (see _pack_tables).
+TABLE_COLUMNS = 7
 
 
 @njit(cache=True)
@@ -274,11 +276,11 @@ def _put(count, wm, dn, dm, medges, j, gain_n, gain_m):
 
 
 @njit(cache=True, inline="always")
-def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, g,
-                integer_below, gain_n, gain_m, amp_n, amp_m):
-    """Add the tails of ``count`` identical collisions (tables of :func:`_tail_tables` at offset
-    ``o``; masses weighted by ``wm``, numbers by ``count``) to ``gain_n``/``gain_m``; returns the
-    mass below the grid.
+def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, tab, medges, E, F, g, integer_below, gain_n, gain_m,
+                amp_n, amp_m):
+    """Add the tails of ``count`` identical collisions (the tables of :func:`_tail_tables`, packed
+    by :func:`_pack_tables` into ``tab`` from row ``o``; masses weighted by ``wm``, numbers by
+    ``count``) to ``gain_n``/``gain_m``; returns the mass below the grid.
 
     Where the number of bodies the ``count`` events put into the bins so far is below
     ``integer_below`` (per event: integer_below/count; the Boulder code's 1e4) the floored walk
@@ -296,24 +298,24 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
     p_prev = 0.0
     j = lf
     x = o
-    while j >= jlo and cc[x] < thr:
-        d = fd[x]
+    while j >= jlo and tab[x, 0] < thr:
+        d = int(tab[x, 6])
         if d >= 0:
-            gain_n[d] += count * fdn[x]
-            gain_m[d] += wm * fdm[x]
+            gain_n[d] += count * tab[x, 4]
+            gain_m[d] += wm * tab[x, 5]
         elif d == -1:
-            below += wm * fdm[x]
+            below += wm * tab[x, 5]
         j -= 1
         x += 1
     if x > o:                               # the state of the floored walk after its last bin
-        n_prev = fn[x - 1]
-        p_prev = fp[x - 1]
+        n_prev = tab[x - 1, 2]
+        p_prev = tab[x - 1, 3]
     if j < 0:
         return below + wm * (tot - p_prev) * Mlf
     if j >= jlo:
-        cj = cc[o + lf - j]
-        pj = cp[o + lf - j]
-    else:                                   # past the tables: the pure q2 law
+        cj = tab[o + lf - j, 0]
+        pj = tab[o + lf - j, 1]
+    else:                                   # past the tables: the tail's power law
         cj = Kn * E[g, j] - C
         pj = tot - Km * F[g, j] / Mlf
     below += _put(count, wm, cj - n_prev, (pj - p_prev) * Mlf, medges, j, gain_n, gain_m)
@@ -322,15 +324,29 @@ def _place_tail(count, wm, Mlf, lf, jlo, ja, C, tot, Kn, Km, o, cc, cp, fn, fp, 
     j -= 1
     while j >= jlo and j > ja:
         x = o + lf - j
-        below += _put(count, wm, cc[x] - n_prev, (cp[x] - p_prev) * Mlf, medges, j, gain_n, gain_m)
-        n_prev = cc[x]
-        p_prev = cp[x]
+        below += _put(count, wm, tab[x, 0] - n_prev, (tab[x, 1] - p_prev) * Mlf, medges, j, gain_n, gain_m)
+        n_prev = tab[x, 0]
+        p_prev = tab[x, 1]
         j -= 1
     if j >= 0:
         amp_n[g, j] += count * Kn
         amp_m[g, j] += wm * Km
         return below + wm * Km * F[g, 0]
     return below + wm * (tot - p_prev) * Mlf
+
+
+@njit(cache=True)
+def _pack_tables(cc, cp, fn, fp, fdn, fdm, fd, length, tab, o):
+    """Rows o ... o + length - 1 of ``tab``: (cc, cp, fn, fp, fdn, fdm, fd) of :func:`_tail_tables`
+    per bin, one row per bin so that a walk reads one contiguous block."""
+    for x in range(length):
+        tab[o + x, 0] = cc[x]
+        tab[o + x, 1] = cp[x]
+        tab[o + x, 2] = fn[x]
+        tab[o + x, 3] = fp[x]
+        tab[o + x, 4] = fdn[x]
+        tab[o + x, 5] = fdm[x]
+        tab[o + x, 6] = fd[x]
 
 
 @njit(cache=True)
@@ -412,8 +428,10 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
         F[0, j] = np.exp((qa + 3.0) / 3.0 * np.log(medges[j]))
     amp_n = np.zeros((1, gain_n.size))
     amp_m = np.zeros((1, gain_n.size))
-    b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, cc, cp, fn, fp, fdn, fdm, fd, medges, E, F, 0,
-                    integer_below, gain_n, gain_m, amp_n, amp_m)
+    tab = np.empty((m, TABLE_COLUMNS))
+    _pack_tables(cc, cp, fn, fp, fdn, fdm, fd, m, tab, 0)
+    b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, tab, medges, E, F, 0, integer_below, gain_n,
+                    gain_m, amp_n, amp_m)
     _expand_amplitudes(amp_n[0], amp_m[0], E[0], F[0], gain_n, gain_m)
     return Mlr, lr_bin, Mlf, below + b / count, stays
 
