@@ -1,6 +1,6 @@
 """Benchmark of the Monte-Carlo collisional model: cost and error.
 
-Cost: wall time per simulated Gyr of the Boulder main belt + Flora case (two populations,
+Cost: CPU time (this process: user + system) per simulated Gyr of the Boulder main belt + Flora case (two populations,
 examples/main_belt_flora.toml) on 100 and 200 logarithmic bins (and the Boulder code's own 112),
 with steps, rejected steps and ms per step.
 
@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import copy
 import resource
-import time
 import tomllib
 from pathlib import Path
 
@@ -74,9 +73,9 @@ def config(t_end_myr, *, n_bins=None, courant=None, loss=None, threads=1):
 
 def run(cfg, seed):
     eng = Engine(cfg.spec)
-    t0 = time.perf_counter()
+    t0 = _cpu()
     res = eng.run(seed)
-    wall = time.perf_counter() - t0
+    wall = _cpu() - t0
     g = cfg.spec.grid
     out = []
     for p, D in ((0, D_KM[0]), (0, D_KM[1]), (0, D_KM[2]), (1, D_KM[0])):
@@ -89,7 +88,7 @@ def run(cfg, seed):
 
 def timing(args):
     print(f"# main belt + Flora, {args.t_end} Myr, seed 1, threads {args.threads}; best of {args.repeat}")
-    print("| bins | mass ratio | pairs | steps (redone) | ms/step | wall s per simulated Gyr |")
+    print("| bins | mass ratio | pairs | steps (redone) | ms/step | CPU s per simulated Gyr |")
     print("|---|---|---|---|---|---|")
     for nb in args.bins:
         cfg = config(args.t_end, n_bins=None if nb == 112 else nb, threads=args.threads)
@@ -113,7 +112,7 @@ def accuracy(args):
         cases += [(f"{nb} bins, default limits (courant 0.5, loss 0.2)", dict(n_bins=nb)) for nb in args.bins]
     ref = None
     print(f"# main belt + Flora, {args.t_end} Myr, mean of seeds {seeds}; N(>=D) of the main belt (MB) and Flora (F)")
-    print("| case | mass ratio | steps | wall s | MB 1 km | MB 10 km | MB 100 km | F 1 km | seed scatter (rel. std) |")
+    print("| case | mass ratio | steps | CPU s | MB 1 km | MB 10 km | MB 100 km | F 1 km | seed scatter (rel. std) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for label, kw in cases:
         cfg = config(args.t_end, threads=args.threads, **kw)

@@ -81,3 +81,28 @@ def test_boulder_small_files(shared_data):
     assert not boulder.read_transport(shared_data("boulder/test_flora_transport.dat"), 2).any()
     bi = boulder.read_boulder_in(shared_data("boulder/test_flora_boulder.in"))
     assert bi.mass_ratio == 1.5 and bi.family_d_pb_min == pytest.approx(1e5)
+
+
+def test_boulder_output_reader(tmp_path):
+    """ob.data: per output time and population a header then (m [g], r [cm], M_bin [g]) rows;
+    N(>=D) with the lower edges at geometric means of the output's own diameters."""
+    from collisional.boulder import read_ob
+    r = 50.0 * 1.5 ** (np.arange(6) / 3)          # cm, mass ratio 1.5
+    m = 3.0 * 4 / 3 * np.pi * r**3                # g
+    rows = []
+    for t, scale in ((0.0, 1.0), (1e7, 0.5)):
+        for pop, nb in ((1, 6), (2, 4)):
+            rows.append(f"{t:.6e} {pop} {nb}")
+            rows += [f"{m[k]:.10e} {r[k]:.10e} {m[k] * scale * 10.0 ** (5 - k):.10e}" for k in range(nb)]
+    (tmp_path / "ob.data").write_text("\n".join(rows) + "\n")
+    ob = read_ob(tmp_path / "ob.data")
+    assert np.array_equal(ob.times, [0.0, 1e7]) and len(ob.bins[1]) == 2 and ob.bins[1][1].body_mass.size == 4
+    n = 10.0 ** (5 - np.arange(6))
+    D = 2 * r * 1e-2
+    lower = np.sqrt(D[1:] * D[:-1])               # lower edges of bins 1..5 [m]
+    assert ob.cumulative_at(0, 0.0, lower[2]) == pytest.approx(n[3:].sum(), rel=1e-9)
+    assert ob.cumulative_at(0, 9e6, lower[2]) == pytest.approx(0.5 * n[3:].sum(), rel=1e-9)
+    assert ob.cumulative_at(1, 0.0, 1e-3)[0] == pytest.approx(n[:4].sum(), rel=1e-9)   # below the grid: all
+    (tmp_path / "bad.data").write_text("0.0 1 3\n1 2 3\n")
+    with pytest.raises(ValueError, match="has 1 of 3 bins"):
+        read_ob(tmp_path / "bad.data")

@@ -204,3 +204,18 @@ def test_fingerprint_is_stable_for_relation_objects():
     b = load_config(small_config(fragments={"relation": fits.relations.get("morbidelli2009")}))
     c = load_config(small_config(fragments={"relation": fits.relations.get("sevecek2017")}))
     assert a.fingerprint == b.fingerprint != c.fingerprint
+
+
+def test_jobs_give_the_same_run_as_one_process(tmp_path):
+    """Seeds in worker processes (jobs=2) give the same SFDs, budgets and breakups as one process."""
+    cfg = small_config(run={"seeds": [1, 2, 3], "t_end": "100 Myr"})
+    one = collisional.evolve(cfg, progress=False)
+    out = tmp_path / "jobs.h5"
+    two = collisional.evolve(cfg, progress=False, jobs=2, output=out)
+    assert two.seeds == one.seeds == [1, 2, 3] and collisional.read_run(out).seeds == [1, 2, 3]
+    for s in one.seeds:
+        assert np.array_equal(one.number[s], two.number[s]) and np.array_equal(one.mass[s], two.mass[s])
+        assert all(np.array_equal(one.budget[s][k], two.budget[s][k]) for k in one.budget[s])
+        assert np.array_equal(one.breakups(s), two.breakups(s))
+    with pytest.raises(ValueError, match="jobs"):
+        collisional.evolve(cfg, progress=False, jobs=-1)

@@ -79,3 +79,118 @@ def test_bad_input_is_named(edges):
         fragment_bins(1.0, 0.1, 1.5, 0.1, -3.0, edges)
     with pytest.raises(ValueError, match="M_target"):
         fragment_bins(-1.0, 0.1, 0.5, 0.1, -3.0, edges)
+
+
+def _walked_event(Mt, mp, flr, flf, q, q2, medges, integer_below, count):
+    """Reference: the fragments of ``count`` events walked bin by bin to the grid's end with the
+    closed-form tail (the placement before the tail tables), as (numbers, masses, below)."""
+    from collisional.outcomes import _bin_of_mass, _inverse_count, _remnant
+    n = medges.size - 1
+    gn, gm = np.zeros(n), np.zeros(n)
+    Mlr, Mlf, Mej = _remnant(Mt, mp, flr, flf)
+    Mrest, below = max(Mej - Mlf, 0.0), 0.0
+    if Mlr > 0:
+        b = _bin_of_mass(Mlr, medges, -1)
+        if b < 0:
+            below += Mlr
+        else:
+            gn[b] += count
+            gm[b] += count * Mlr
+    lf = _bin_of_mass(Mlf, medges, -1) if Mlf > 0 else -1
+    if lf < 0:
+        return gn, gm, below + (Mlf if Mlf > 0 else 0.0) + Mrest
+    gn[lf] += count
+    gm[lf] += count * Mlf
+    if Mrest <= 0:
+        return gn, gm, below
+    C, w, ut, q = _tail_shape(Mrest / Mlf, q, q2)
+
+    def cum(u):                                   # N(>u) - C and the mass above u [M_lf]
+        if u >= ut:
+            return C * (u ** q - 1.0)
+        return C * ut ** q * (u / ut) ** q2 - C
+    n_prev = phi_prev = 0.0
+    for j in range(lf, -1, -1):
+        u = (medges[j] / Mlf) ** (1 / 3)
+        c = cum(u)
+        if c < integer_below / count:
+            n_int = np.floor(c)
+            if n_int <= n_prev:
+                continue
+            phi = _mass_above(max(_inverse_count(n_int, C, q, q2, ut), u), C, q, q2, w, ut)
+        else:
+            n_int, phi = c, _mass_above(u, C, q, q2, w, ut)
+        dn, dm = n_int - n_prev, (phi - phi_prev) * Mlf
+        if dn > 0 and dm > 0:
+            b = _bin_of_mass(dm / dn, medges, j)
+            if b < 0:
+                below += dm
+            else:
+                gn[b] += count * dn
+                gm[b] += count * dm
+        else:
+            below += max(dm, 0.0)
+        n_prev, phi_prev = n_int, phi
+    return gn, gm, below + (_mass_above(0.0, C, q, q2, w, ut) - phi_prev) * Mlf
+
+
+@pytest.mark.parametrize("name", ["morbidelli2009", "sevecek2017"])
+def test_tail_tables_and_amplitudes_match_a_bin_by_bin_walk(edges, name):
+    """The tables walked per count and the power-law amplitudes expanded at once place the same
+    bodies and mass as walking every bin, for counts from 1 (whole bodies) to 1e12."""
+    from collisional.outcomes import _event
+    rel = fits.relations.get(name)
+    rng = np.random.default_rng(7)
+    for _ in range(150):
+        k = rng.integers(0, 110)
+        Mt = np.exp(rng.uniform(np.log(edges[k]), np.log(edges[k + 1])))
+        mp = Mt * 10 ** rng.uniform(-12, 0)
+        x = 10 ** rng.uniform(-4, 2)
+        flr, flf, q = (float(f(x, 5e3)) for f in (rel.largest_remnant, rel.largest_fragment, rel.slope))
+        q = float(np.clip(q, -20, -1))
+        count = float(rng.choice([1, 3, 100, 1e4, 1e7, 1e12]))
+        gn, gm = np.zeros(112), np.zeros(112)
+        below = _event(Mt, mp, flr, flf, q, -2.5, edges, -1, 1e4, count, gn, gm)[3] * count
+        rn, rm, rb = _walked_event(Mt, mp, flr, flf, q, -2.5, edges, 1e4, count)
+        tot = count * (Mt + mp)
+        assert np.allclose(gn, rn, rtol=1e-9, atol=0) and np.max(np.abs(gm - rm)) < 1e-12 * tot
+        assert abs(below - rb * count) < 1e-12 * tot
+
+
+def test_fragment_pass_is_the_sum_of_per_pair_outcomes():
+    """One step's fragment pass over many pairs (precomputed outcomes, tails summed per exponent
+    class) equals placing every realised pair's outcome on its own, and removes targets that
+    leave and projectiles."""
+    from collisional.config import load_config
+    from collisional.evolution import PURE_Q_STEP, Engine, _apply
+    from collisional.outcomes import _event
+    cfg = load_config({"run": {"t_end": "1 Myr"}, "grid": {"d_min": "1 m", "d_max": "30 km", "mass_ratio": 2.0},
+                       "fragments": {"relation": "sevecek2017"},
+                       "population": [{"name": "belt", "density": 2500, "qstar": "benz_asphaug_1999",
+                                       "initial": {"power_law": {"slope": -2.3, "number_at": 1e10,
+                                                                 "diameter_at": "1 m", "d_max": "25 km"}}}]})
+    e = Engine(cfg.spec)
+    pt = e.outcomes()
+    rng = np.random.default_rng(2)
+    m = pt.tp.size
+    counts = np.where(rng.random(m) < 0.3, np.floor(10 ** rng.uniform(0, 8, m)), 0.0)
+    P, n = e.npop, e.n
+    gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
+    below, tail_in = np.zeros(P), np.zeros(P)
+    _apply(counts, np.zeros(m), np.zeros(m), pt.pf, pt.pi, pt.tab, e.medges, pt.E, pt.F, pt.cls_pop, 1e4,
+           e.m_nominal, e.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+    rn, rm, rb, rr = np.zeros((P, n)), np.zeros((P, n)), np.zeros(P), np.zeros((P, n))
+    for i in np.flatnonzero(counts):
+        t, k, g, c = pt.tp[i], pt.K[i], pt.G[i], counts[i]
+        q = np.round(pt.q[i] / PURE_Q_STEP) * PURE_Q_STEP
+        Mlr, lr, Mlf, b, stays = _event(pt.Mt[i], pt.mp[i], pt.flr[i], pt.flf[i], q, -2.5, e.medges[t], k, 1e4, c,
+                                        rn[t], rm[t])
+        rb[t] += c * b
+        if not stays:
+            rr[t, k] += c
+        if g >= 0:
+            rr[pt.pp[i], g] += c
+    assert counts.sum() > 0 and np.array_equal(removed, rr)
+    assert np.allclose(gain_n, rn, rtol=1e-9, atol=1e-9)
+    scale = (counts * (pt.Mt + pt.mp)).sum()
+    assert np.max(np.abs(gain_m - rm)) < 1e-12 * scale and abs(below - rb).max() < 1e-12 * scale

@@ -15,7 +15,14 @@ pairs):
   remnant, largest fragment, power-law tail) to the target population's bins; mass below the
   smallest bin is booked as lost. A remnant that stays erodes its bin (net mass m_p - M_ej);
   the share of such events that carries the body across the bin's lower edge is drawn with
-  the same rounding from a sub-bin reconstruction of the SFD (see :func:`_pair_outcomes`);
+  the same rounding from a sub-bin reconstruction of the SFD (see :func:`_step_rates`);
+* the outcome of one collision of a pair of bins is that of the bins' nominal bodies: Q,
+  Q*_D, the relation and the fragment distribution do not change in time, so they are
+  computed once per run (:meth:`Engine.outcomes`, :func:`_pair_static`) and a step only draws
+  the numbers of collisions and sums their outcomes (:func:`_apply`; the pure power-law parts
+  of the tails of all collisions are summed per exponent and expanded into bins once). The
+  difference between the bins' current mean bodies and the nominal ones goes to the largest
+  remnant (or fragment), so the mass budget stays exact;
 * projectiles come also from a small-size tail below the smallest bin, re-extrapolated every
   step from the smallest decade of bins (:class:`TailSpec`; Morbidelli et al. 2009 supplement),
   against truncation waves (Marzari et al. 1995). The tail's bodies are not tracked: their mass

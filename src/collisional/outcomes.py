@@ -31,6 +31,13 @@ edges is a geometric sequence (no transcendental call per bin). Each group of bo
 that holds its mean mass, so a bin's mean body mass stays within its edges. What lies below
 the smallest bin's lower edge is returned as ``below`` (computed from the closed form, not as
 a remainder), so that M_lr + M_lf + sum(bins) + below = M_tot checks the solution to rounding.
+
+Both walks (floored and continuous) do not depend on the number of events, so they are
+tabulated once per collision (:func:`_tail_tables`); placing ``count`` events
+(:func:`_place_tail`) reads the floored table down to the threshold integer_below/count and
+the continuous one below it, and where the rest of the tail is one power law (below the
+turnover, or a pure q law) it adds only that law's amplitude at the first bin:
+:func:`_expand_amplitudes` turns the summed amplitudes of all collisions into bins at once.
 """
 from __future__ import annotations
 
@@ -69,15 +76,6 @@ def _tail_shape(R, q, q2):
         ut = np.exp(np.log(w) / (q + 3.0)) if w > 0.0 else 0.0
         return 1.0, w, ut, q
     return R / b, 1.0, 1.0, q
-
-
-@njit(cache=True)
-def _count_above(u, C, q, q2, ut):
-    """Number of tail fragments with D/D_lf in [u, 1]: N(>u) - C, with N(>u) = C u^q above the
-    turnover and C u_t^q (u/u_t)^q2 below it (N(>1) = C: the largest fragment when C = 1)."""
-    if u >= ut:
-        return C * (np.exp(q * np.log(u)) - 1.0)
-    return C * (np.exp(q * np.log(ut) + q2 * (np.log(u) - np.log(ut))) - 1.0)
 
 
 @njit(cache=True)
