@@ -28,7 +28,8 @@ def evolve(config, *, seeds=None, output=None, progress: bool = False, resume: b
     is written unless ``output`` is given). ``seeds`` overrides the config's seeds; ``output``
     overrides its output file (``False`` writes nothing). ``progress`` draws a progress line
     (with ``jobs`` > 1: a line per finished seed). ``jobs``: worker processes for the seeds (1:
-    this process; 0: one per core).
+    this process; 0: one per core). The workers are spawned and import the main module: in a
+    script, call ``evolve(..., jobs=N)`` under ``if __name__ == "__main__":``.
     """
     if not (isinstance(jobs, int) and jobs >= 0):
         raise ValueError(f"jobs must be an integer >= 0, got {jobs!r}")
