@@ -15,7 +15,14 @@ pairs):
   remnant, largest fragment, power-law tail) to the target population's bins; mass below the
   smallest bin is booked as lost. A remnant that stays erodes its bin (net mass m_p - M_ej);
   the share of such events that carries the body across the bin's lower edge is drawn with
-  the same rounding from a sub-bin reconstruction of the SFD (see :func:`_pair_outcomes`);
+  the same rounding from a sub-bin reconstruction of the SFD (see :func:`_step_rates`);
+* the outcome of one collision of a pair of bins is that of the bins' nominal bodies: Q,
+  Q*_D, the relation and the fragment distribution do not change in time, so they are
+  computed once per run (:meth:`Engine.outcomes`, :func:`_pair_static`) and a step only draws
+  the numbers of collisions and sums their outcomes (:func:`_apply`; the pure power-law parts
+  of the tails of all collisions are summed per exponent and expanded into bins once). The
+  difference between the bins' current mean bodies and the nominal ones goes to the largest
+  remnant (or fragment), so the mass budget stays exact;
 * projectiles come also from a small-size tail below the smallest bin, re-extrapolated every
   step from the smallest decade of bins (:class:`TailSpec`; Morbidelli et al. 2009 supplement),
   against truncation waves (Marzari et al. 1995). The tail's bodies are not tracked: their mass
@@ -46,8 +53,10 @@ from numba import njit, prange
 
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
-from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, _event, _mass_above,
-                                  _lr_stays, _remnant, _tail_shape)
+from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, _bin_of_mass,
+                                  _expand_amplitudes, _pack_tables,
+                                  _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
+                                  edge_powers)
 
 YEAR = 365.25 * 86400.0
 
@@ -198,43 +207,15 @@ class ModelSpec:
 
 # --------------------------------------------------------------------------------------------
 @njit(cache=True)
-def _edge_fraction(d, s, L):
+def _edge_fraction(d, s, L, den):
     """Fraction of a bin's bodies within d (in ln m) of the edge where mu = 0, for a density
-    exp(s mu) over mu in [0, L]; d/L for s = 0; at most 1."""
+    exp(s mu) over mu in [0, L] (``den`` = expm1(s L)): expm1(s d)/expm1(s L); d/L for s = 0;
+    at most 1."""
     if d >= L:
         return 1.0
     if abs(s * L) < 1e-8:
         return d / L
-    return np.expm1(s * d) / np.expm1(s * L)
-
-
-@njit(cache=True)
-def _pair_geometry(tp, pp, K, L, is_self, pP, pv, N, Next, mean, mext, D, Dext, qstar,
-                   out_valid, out_rate, out_Mt, out_mp, out_Dt, out_Dp, out_x):
-    """Per pair: can it collide (a body on each side, two in a self pair), the expected number
-    of collisions per unit time P N_k N_l (D_k + D_l)^2 / 4 (N(N-1)/2 pairs within one bin),
-    the two bodies' masses and diameters, and x = Q/Q*_D with Q = m_p v^2 / (2 M_t)."""
-    for i in range(tp.size):
-        t, p, k, l = tp[i], pp[i], K[i], L[i]
-        Nt = N[t, k]
-        Np = Next[p, l]
-        ok = Nt >= 1.0 and Np >= 1.0 and (not is_self[i] or Nt >= 2.0)
-        Mt = mean[t, k]
-        mp = mext[p, l]
-        Dt = D[t, k]
-        Dp = Dext[p, l]
-        out_valid[i] = ok
-        out_Mt[i] = Mt
-        out_mp[i] = mp
-        out_Dt[i] = Dt
-        out_Dp[i] = Dp
-        if ok:
-            pairs = 0.5 * Nt * (Nt - 1.0) if is_self[i] else Nt * Np
-            out_rate[i] = pP[i] * pairs * 0.25 * (Dt + Dp) * (Dt + Dp)
-            out_x[i] = 0.5 * mp * pv[i] * pv[i] / (Mt * qstar[t, k])
-        else:
-            out_rate[i] = 0.0
-            out_x[i] = 1.0
+    return np.expm1(s * d) / den
 
 
 @njit(cache=True)
@@ -286,41 +267,44 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 
 
 @njit(cache=True)
-def _pair_outcomes(tp, K, G, Mt, mp, flr, flf, q, q2, medges, subslope, skip_adding, rate, out_leaves, out_mass_left,
-                   out_phi):
-    """Per pair: whether the target leaves its bin (its largest remnant lands in another bin, or
-    there is none), the mass that leaves the target's bin per event, and for remnants that stay
-    (cratering) the signed fraction ``phi`` of events whose remnant crosses a bin edge.
+def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
+                 keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, dlog,
+                 jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, tab):
+    """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
+    the target leaves its bin (its largest remnant lands in another bin, or there is none), the
+    remnant, the largest fragment and their bins, the mass per event of fragments that go below
+    the grid outside the tail walk (``head_below``: not the remnant), the cratering mass loss of a remnant that stays, ln(1 + (m_p -
+    M_ej)/M_t) (the shift of a staying remnant, for the edge-crossing fraction ``phi`` of
+    :func:`_step_rates`), and the tail tables of :func:`collisional.outcomes._tail_tables`.
 
-    Within a bin the bodies are taken as distributed like exp(s mu), mu = ln(m / lower edge) in
-    [0, L], L = ln(bin mass ratio), with s = ``subslope`` the local slope d ln N_bin / d ln m of
-    the bin counts (a second-order, MUSCL-like reconstruction; s = 0 is log-uniform). A
-    cratering event that shrinks its target by delta = ln(M_t/M_lr) then moves it across the
-    lower edge with probability (exp(s delta) - 1)/(exp(s L) - 1) (phi < 0); accretion moves it
-    across the upper edge likewise (phi > 0). This upwind flux replaces a drift of the bin's mean.
+    ``fill`` False: only the table lengths (``offsets[i + 1] - offsets[i]``) are computed;
+    True: the tables are written at ``offsets``. The fragment slopes q are rounded to multiples
+    of ``PURE_Q_STEP``, so that the pairs whose tails are one power law N ~ D^q down to the
+    grid's end (``qa_o`` = q; q2 for the rest) share the power laws :func:`_apply` sums at once.
 
     Collisions with tail projectiles (G < 0) that would put more mass into the tracked bins
     (remnant, largest fragment, fragments above the smallest bin's lower edge, continuous
-    distribution) than the target brought are switched off (``rate`` set to 0), the Boulder
+    distribution) than the target brought are switched off (``keep`` False), the Boulder
     code's rule: the extrapolated tail must not feed mass into the model.
     """
+    nmax = medges.shape[1]
+    scc = np.empty(nmax)
+    scp = np.empty(nmax)
+    sfn = np.empty(nmax)
+    sfp = np.empty(nmax)
+    sdn = np.empty(nmax)
+    sdm = np.empty(nmax)
+    sfd = np.empty(nmax, np.int64)
     for i in range(tp.size):
-        me = medges[tp[i]]
+        t, k = tp[i], K[i]
+        me = medges[t]
         Mlr, Mlf, Mej = _remnant(Mt[i], mp[i], flr[i], flf[i])
-        stays = _lr_stays(Mlr, Mt[i], me, K[i])
-        out_leaves[i] = not stays
-        out_mass_left[i] = max(Mej - mp[i], 0.0) if stays else Mt[i]
-        phi = 0.0
-        if stays:
-            L = np.log(me[1] / me[0])
-            d = np.log1p((mp[i] - Mej) / Mt[i])          # < 0 for erosion
-            sl = subslope[tp[i], K[i]]
-            if d < 0.0:                                   # density at the lower edge
-                phi = -_edge_fraction(-d, sl, L)
-            elif d > 0.0:                                 # density at the upper edge
-                phi = _edge_fraction(d, -sl, L)
-        out_phi[i] = phi
-        if skip_adding and G[i] < 0 and rate[i] > 0.0:
+        st = _lr_stays(Mlr, Mt[i], me, k)
+        stays[i] = st
+        Mlr_o[i], Mlf_o[i], Mej_o[i] = Mlr, Mlf, Mej
+        dlog[i] = np.log1p((mp[i] - Mej) / Mt[i]) if st else 0.0
+        keep[i] = True
+        if skip_adding and G[i] < 0:
             placed = Mlr if Mlr >= me[0] else 0.0
             if Mlf >= me[0]:
                 placed += Mlf
@@ -329,61 +313,243 @@ def _pair_outcomes(tp, K, G, Mt, mp, flr, flf, q, q2, medges, subslope, skip_add
                     C, w, ut, qq = _tail_shape(rest / Mlf, q[i], q2)
                     placed += Mlf * _mass_above(np.cbrt(me[0] / Mlf), C, qq, q2, w, ut)
             if placed > Mt[i]:
-                rate[i] = 0.0
+                keep[i] = False
+        hb = 0.0
+        lrb = -2
+        if Mlr > 0.0:
+            lrb = k if st else _bin_of_mass(Mlr, me, k)
+        lr_bin[i] = lrb
+        Mrest = max(Mej - Mlf, 0.0)
+        lfb = -1
+        jlo_o[i] = 0
+        ja_o[i] = -1
+        qa_o[i] = q2
+        if Mlf <= 0.0:
+            hb += Mrest
+        else:
+            lfb = _bin_of_mass(Mlf, me, -1)
+            if lfb < 0:
+                hb += Mlf + Mrest
+        lf_bin[i] = lfb
+        head_below[i] = hb
+        length = 0
+        if lfb >= 0 and Mrest > 0.0:
+            qi = np.round(q[i] / PURE_Q_STEP) * PURE_Q_STEP
+            jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, qi, q2, me, lfb, integer_below,
+                                                       scc, scp, sfn, sfp, sdn, sdm, sfd)
+            jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i], qa_o[i] = jlo, ja, C, tot, Kn, Km, qa
+            length = lfb - jlo + 1
+            if fill:
+                _pack_tables(scc, scp, sfn, sfp, sdn, sdm, sfd, length, tab, offsets[i])
+        if not fill:
+            offsets[i + 1] = length
 
+
+@njit(cache=True)
+def _subbin_slopes(N, ln_ratio):
+    """Local slope d ln N_bin / d ln m of every bin from its neighbours' counts (central;
+    one-sided at the ends and next to empty bins; 0 where undetermined), limited to [-3, 3];
+    ``ln_ratio`` = ln(bin mass ratio)."""
+    P, n = N.shape
+    s = np.zeros((P, n))
+    for p in range(P):
+        for k in range(n):
+            if N[p, k] <= 0.0:
+                continue
+            lk = np.log(N[p, k])
+            down = k > 0 and N[p, k - 1] > 0.0
+            up = k < n - 1 and N[p, k + 1] > 0.0
+            if down and up:
+                v = 0.5 * (np.log(N[p, k + 1]) - np.log(N[p, k - 1])) / ln_ratio
+            elif down:
+                v = (lk - np.log(N[p, k - 1])) / ln_ratio
+            elif up:
+                v = (np.log(N[p, k + 1]) - lk) / ln_ratio
+            else:
+                v = 0.0
+            s[p, k] = min(max(v, -3.0), 3.0)
+    return s
+
+
+@njit(cache=True)
+def _step_rates(sig, is_self, tp, pp, K, L, G, stays, dlog, N, Next, ln_ratio, lnr, rate, phi,
+                leaving, crossing, craters):
+    """Expected collisions per unit time of every pair, P N_k N_l (D_k + D_l)^2 / 4 (``sig``
+    holds P (D_k + D_l)^2 / 4; N(N-1)/2 pairs within one bin; 0 unless a body is on each side),
+    and for remnants that stay (cratering) the signed fraction ``phi`` of events whose remnant
+    crosses a bin edge.
+
+    Within a bin the bodies are taken as distributed like exp(s mu), mu = ln(m / lower edge) in
+    [0, L], L = ln(bin mass ratio) (``lnr``), with s the local slope d ln N_bin / d ln m of the
+    bin counts (:func:`_subbin_slopes`; a second-order, MUSCL-like reconstruction; s = 0 is
+    log-uniform).
+    A cratering event that shrinks its target by delta = ln(M_t/M_lr) then moves it across the
+    lower edge with probability (exp(s delta) - 1)/(exp(s L) - 1) (phi < 0); accretion moves it
+    across the upper edge likewise (phi > 0). This upwind flux replaces a drift of the bin's mean.
+
+    Per bin (added to the arrays given): ``leaving``, the bodies per unit time that leave as
+    targets whose remnant lands elsewhere or as projectiles; ``crossing``, the remnants that
+    cross an edge; ``craters``, the cratering events whose remnant stays.
+    """
+    P, n = N.shape
+    subslope = _subbin_slopes(N, ln_ratio)
+    den_lo = np.empty((P, n))
+    den_hi = np.empty((P, n))
+    for t in range(P):
+        for k in range(n):
+            den_lo[t, k] = np.expm1(subslope[t, k] * lnr[t])
+            den_hi[t, k] = np.expm1(-subslope[t, k] * lnr[t])
+    for i in range(sig.size):
+        t, k = tp[i], K[i]
+        Nt = N[t, k]
+        Np = Next[pp[i], L[i]]
+        r = 0.0
+        if Nt >= 1.0 and Np >= 1.0 and (not is_self[i] or Nt >= 2.0):
+            r = sig[i] * (0.5 * Nt * (Nt - 1.0) if is_self[i] else Nt * Np)
+        rate[i] = r
+        ph = 0.0
+        if r > 0.0:
+            if stays[i]:
+                d = dlog[i]
+                if d < 0.0:                                   # density at the lower edge
+                    ph = -_edge_fraction(-d, subslope[t, k], lnr[t], den_lo[t, k])
+                elif d > 0.0:                                 # density at the upper edge
+                    ph = _edge_fraction(d, -subslope[t, k], lnr[t], den_hi[t, k])
+                craters[t, k] += r
+                crossing[t, k] += r * abs(ph)
+            else:
+                leaving[t, k] += r
+            if G[i] >= 0:
+                leaving[pp[i], G[i]] += r
+        phi[i] = ph
+
+
+#: Fragment slopes q are rounded to multiples of this (see _pair_static).
+PURE_Q_STEP = 0.01
 
 #: Pairs are applied in this many chunks with private gain buffers, summed in a fixed order:
 #: results do not depend on the number of threads.
-APPLY_CHUNKS = 8
+APPLY_CHUNKS = 2
 
 
 @njit(cache=True, parallel=True)
-def _apply(count, cross, phi, tp, K, leaves, Mt, mp, flr, flf, q, q2, medges, integer_below, gain_n, gain_m, below):
-    """Add the fragments of every realised collision to the target populations' bins, and move
-    the ``cross`` remnants of cratering events that cross a bin edge (see _pair_outcomes).
-    Returns the number of pairs whose outcome disagreed with ``leaves`` (must be 0)."""
+def _apply(count, cross, phi, pf, pi, tab, medges, E, F, cls_pop, integer_below, mean, tail_mass, gain_n, gain_m,
+           below, removed, tail_in, eroded):
+    """Add the fragments of every realised collision to the target populations' bins (the
+    per-pair outcomes of :func:`_pair_static`), remove targets that leave and projectiles from
+    their bins (``removed``; tail projectiles' mass to ``tail_in``), move the ``cross`` remnants
+    of cratering events that cross a bin edge, and book the erosion of staying remnants
+    (``eroded``).
+
+    The outcomes are those of the bins' nominal bodies (M_t, m_p); the bodies removed have the
+    bins' current mean masses. The difference goes to the largest remnant (a target lighter
+    than nominal leaves a lighter remnant, its fragments are those of the nominal body), or, if
+    there is no remnant to take it (no remnant, or it would lose more than half its mass), to
+    the largest fragment on the same terms, or else every mass the collision puts anywhere is
+    scaled by (mean M_t + mean m_p)/(M_t + m_p). A
+    remnant that stays in its bin changes the bin's mass by mean m_p - M_ej. The mass budget
+    closes exactly; fragment groups keep their mean masses inside their bins.
+    Per pair, ``pf`` holds (M_t, m_p, M_lr, M_lf, M_ej, head_below, C, tot, Kn, Km) and ``pi``
+    (target and projectile population, K, L, G, lr_bin, lf_bin, jlo, ja, exponent class, stays,
+    first table row, table rows) of :class:`PairTable`, one record per pair. The power-law parts
+    of the tails are summed per exponent class (rows of ``E``, ``F``; class c belongs to
+    population ``cls_pop[c]``) and expanded into bins once.
+    """
     P, n = gain_n.shape
+    ncl = E.shape[0]
     idx = np.flatnonzero(count > 0.0)
     nch = APPLY_CHUNKS
     gn = np.zeros((nch, P, n))
     gm = np.zeros((nch, P, n))
+    an = np.zeros((nch, ncl, n))
+    am = np.zeros((nch, ncl, n))
+    rm = np.zeros((nch, P, n))
+    er = np.zeros((nch, P, n))
     bl = np.zeros((nch, P))
-    bad = np.zeros(nch, np.int64)
+    ti = np.zeros((nch, P))
     for ch in prange(nch):
         lo = idx.size * ch // nch
         hi = idx.size * (ch + 1) // nch
+        cur = -1
+        me = medges[0]
+        g_n, g_m, a_n, a_m = gn[ch, 0], gm[ch, 0], an[ch], am[ch]
         for ii in range(lo, hi):
             i = idx[ii]
             c = count[i]
-            t = tp[i]
-            k = K[i]
-            Mlr, _, _, b_, stays = _event(Mt[i], mp[i], flr[i], flf[i], q[i], q2, medges[t], k, integer_below, c,
-                                          gn[ch, t], gm[ch, t])
-            if stays == leaves[i]:
-                bad[ch] += 1
-            bl[ch, t] += c * b_
+            t, p, k, g = pi[i, 0], pi[i, 1], pi[i, 2], pi[i, 4]
+            if t != cur:                   # pairs are ordered by target population
+                cur = t
+                me = medges[t]
+                g_n, g_m = gn[ch, t], gm[ch, t]
+            Mt, mp, Mlr, Mlf, Mej = pf[i, 0], pf[i, 1], pf[i, 2], pf[i, 3], pf[i, 4]
+            lr, f = pi[i, 5], pi[i, 6]
+            m_p = mean[p, g] if g >= 0 else tail_mass[p, pi[i, 3]]
+            if g >= 0:
+                rm[ch, p, g] += c
+            else:
+                ti[ch, p] += c * m_p
+            st = pi[i, 10] != 0
+            m_t = mean[t, k]
+            wm = c                                  # mass weight of the fragments
+            m_lf = Mlf
+            if st:                                  # the remnant stays: the bin's mass changes
+                g_m[k] += c * (m_p - Mej)
+                er[ch, t, k] += c * max(Mej - m_p, 0.0)
+            else:
+                rm[ch, t, k] += c
+                d = m_t + m_p - Mt - mp
+                m_lr = Mlr + d
+                if Mlr <= 0.0 or m_lr < 0.5 * Mlr:          # no remnant to take the difference:
+                    m_lr = Mlr
+                    if f >= 0 and Mlf + d >= 0.5 * Mlf:     # the largest fragment
+                        m_lf = Mlf + d
+                    else:                                   # or all, in proportion
+                        wm = c * (m_t + m_p) / (Mt + mp)
+                        m_lr = Mlr * wm / c
+                        m_lf = Mlf * wm / c
+                if lr >= 0:
+                    g_n[lr] += c
+                    g_m[lr] += c * m_lr
+                elif lr == -1:
+                    bl[ch, t] += c * m_lr
+            b_ = wm * pf[i, 5]
+            if f >= 0:
+                g_n[f] += c
+                g_m[f] += c * m_lf
+                if pi[i, 12] > 0:
+                    b_ += _place_tail(c, wm, Mlf, f, pi[i, 7], pi[i, 8], pf[i, 6], pf[i, 7], pf[i, 8], pf[i, 9], pi[i, 11],
+                                      tab, me, E, F, pi[i, 9], integer_below, g_n, g_m, a_n, a_m)
+            bl[ch, t] += b_
             x = cross[i]
-            if stays and x > 0.0:
+            if st and x > 0.0:
+                m_lr = m_t + m_p - Mej                 # the remnant of one event
                 if phi[i] < 0.0:                       # crosses the lower edge, at the edge's mass
-                    mu = min(Mlr, medges[t, k] * (1.0 - 1e-12))
+                    mu = min(m_lr, me[k] * (1.0 - 1e-12))
                     dest = k - 1
                 else:                                  # accretion: crosses the upper edge
-                    mu = max(Mlr, medges[t, k + 1] * (1.0 + 1e-12))
+                    mu = max(m_lr, me[k + 1] * (1.0 + 1e-12))
                     dest = k + 1 if k + 1 < n else -2
                 if dest == -2:
                     continue
-                gn[ch, t, k] -= x
-                gm[ch, t, k] -= x * mu
+                g_n[k] -= x
+                g_m[k] -= x * mu
                 if dest < 0:
                     bl[ch, t] += x * mu
                 else:
-                    gn[ch, t, dest] += x
-                    gm[ch, t, dest] += x * mu
+                    g_n[dest] += x
+                    g_m[dest] += x * mu
     for ch in range(nch):
         gain_n += gn[ch]
         gain_m += gm[ch]
         below += bl[ch]
-    return bad.sum()
+        removed += rm[ch]
+        tail_in += ti[ch]
+        eroded += er[ch]
+        if ch > 0:
+            an[0] += an[ch]
+            am[0] += am[ch]
+    for g in range(ncl):
+        _expand_amplitudes(an[0, g], am[0, g], E[g], F[g], gain_n[cls_pop[g]], gain_m[cls_pop[g]])
 
 
 @njit(cache=True)
@@ -467,6 +633,72 @@ def _round(rng, lam, rounding):
     return fl + (rng.random(lam.size) < (lam - fl))
 
 
+@njit(cache=True)
+def _draw_counts(rate, phi, dt, u, counts, cross):
+    """Collisions of every pair in a step of ``dt`` by stochastic rounding of rate dt (floor, plus
+    one if the uniform deviate ``u[2 i]`` is below the fraction; none where the rate is 0) and,
+    of those whose remnant stays, how many cross a bin edge (count |phi| rounded with ``u[2 i + 1]``)."""
+    for i in range(rate.size):
+        counts[i] = 0.0
+        cross[i] = 0.0
+        if rate[i] > 0.0:
+            lam = rate[i] * dt
+            c = np.floor(lam)
+            if u[2 * i] < lam - c:
+                c += 1.0
+            counts[i] = c
+            if c > 0.0 and phi[i] != 0.0:
+                x = c * abs(phi[i])
+                fx = np.floor(x)
+                if u[2 * i + 1] < x - fx:
+                    fx += 1.0
+                cross[i] = min(fx, c)
+
+
+@njit(cache=True)
+def _tail_counts(N, lc, De0, De1, Dedges, depth, smin, smax, integer_below, out, slopes):
+    """Bodies in the tail bins (edges ``Dedges``, the deepest ``depth[p]`` used) of every population
+    whose smallest bin is occupied: N(>D) = A D^s below the grid, s the least-squares slope of
+    ln N_k against ln D_k (bin centres ``lc``) over the occupied bins of the fit window (-2.5 with
+    fewer than three), limited to [smin, smax], and A matching the fitted line at bin 0 (lower
+    edges De0, De1); whole bodies below ``integer_below``."""
+    P, T = out.shape
+    m = lc.size
+    for p in range(P):
+        d = depth[p]
+        if d == 0 or N[p, 0] < 1.0:
+            continue
+        k = 0
+        sx = 0.0
+        sy = 0.0
+        for j in range(m):
+            if N[p, j] > 0.0:
+                k += 1
+                sx += lc[j]
+                sy += np.log(N[p, j])
+        if k >= 3:
+            mx = sx / k
+            my = sy / k
+            sxy = 0.0
+            sxx = 0.0
+            for j in range(m):
+                if N[p, j] > 0.0:
+                    dx = lc[j] - mx
+                    sxy += dx * (np.log(N[p, j]) - my)
+                    sxx += dx * dx
+            s = sxy / sxx
+            N0 = np.exp(my + s * (lc[0] - mx))
+        else:
+            s = -2.5
+            N0 = N[p, 0]
+        s = min(max(s, smin), smax)
+        slopes[p] = s
+        A = N0 / (De0 ** s - De1 ** s)
+        for j in range(T - d, T):
+            c = A * (Dedges[p, j] ** s - Dedges[p, j + 1] ** s)
+            out[p, j] = np.floor(c + 0.5) if c < integer_below else c
+
+
 # --------------------------------------------------------------------------------------------
 @dataclass
 class SeedResult:
@@ -490,6 +722,59 @@ BREAKUP_DTYPE = np.dtype([("time", "f8"), ("dt", "f8"), ("target_population", "i
 BUDGET_KEYS = ("below_grid", "from_tail", "decayed", "transported_out", "transported_in", "roundoff")
 
 
+@dataclass
+class PairTable:
+    """Every colliding pair of bins (the pairs whose collisions are not switched off) with the
+    outcome of one collision, fixed for the run (:meth:`Engine.outcomes`): target and projectile
+    population, bin (``K``; ``G`` the projectile's bin, < 0 in the tail, ``L`` = G + tail depth),
+    nominal masses ``Mt``, ``mp`` [kg] and diameters ``Dt``, ``Dp`` [m], x = Q/Q*_D, the relation's
+    (f_lr, f_lf, q), ``sig`` = P_i (D_t + D_p)^2 / 4 [1/s], and the per-event placement of
+    :func:`_pair_static` (remnant, largest fragment, tail tables ``tab`` from row ``offsets``, the exponent
+    class ``cls`` of the tail's power law with its edge powers ``E``, ``F`` and population
+    ``cls_pop``; ``big``: the pairs whose targets are large enough to be listed as breakups;
+    ``pf``, ``pi``: the per-pair values :func:`_apply` reads, one record per pair)."""
+
+    tp: np.ndarray
+    pp: np.ndarray
+    K: np.ndarray
+    L: np.ndarray
+    G: np.ndarray
+    is_self: np.ndarray
+    Mt: np.ndarray
+    mp: np.ndarray
+    Dt: np.ndarray
+    Dp: np.ndarray
+    x: np.ndarray
+    flr: np.ndarray
+    flf: np.ndarray
+    q: np.ndarray
+    sig: np.ndarray
+    stays: np.ndarray
+    Mlr: np.ndarray
+    Mlf: np.ndarray
+    Mej: np.ndarray
+    lr_bin: np.ndarray
+    lf_bin: np.ndarray
+    head_below: np.ndarray
+    dlog: np.ndarray
+    jlo: np.ndarray
+    ja: np.ndarray
+    C: np.ndarray
+    tot: np.ndarray
+    Kn: np.ndarray
+    Km: np.ndarray
+    qa: np.ndarray
+    cls: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    cls_pop: np.ndarray
+    big: np.ndarray
+    offsets: np.ndarray
+    tab: np.ndarray
+    pf: np.ndarray
+    pi: np.ndarray
+
+
 class Engine:
     """Static structure of a run (pair lists, tails, tables); :meth:`run` evolves one seed."""
 
@@ -502,8 +787,11 @@ class Engine:
         self.rho = np.array([p.density for p in spec.populations])
         self.medges = np.ascontiguousarray(np.stack([g.mass_edges(r) for r in self.rho]))
         self.m_nominal = np.stack([g.nominal_mass(r) for r in self.rho])
+        self.D_nominal = sphere_diameter(self.m_nominal, self.rho[:, None])
+        self.lnr = np.log(self.medges[:, 1] / self.medges[:, 0])
         self._build_tails()
         self._build_pairs()
+        self._static = None
 
     # ---- tails ------------------------------------------------------------------------------
     def _self_speed(self, p):
@@ -540,36 +828,14 @@ class Engine:
         self.j_fit = max(1, min(n - 1, int(round(tail.fit_decades * math.log(10.0) / math.log(r)))))
 
     def tail_counts(self, N):
-        """Bodies in each tail bin (populations x T) extrapolated from the smallest bins."""
-        T, tail = self.T, self.spec.tail
-        out = np.zeros((self.npop, T))
-        if T == 0:
-            return out, np.full(self.npop, np.nan)
-        g = self.spec.grid
-        De = g.edges
-        slopes = np.full(self.npop, np.nan)
-        lc = np.log(g.centers[: self.j_fit + 1])
-        for p in range(self.npop):
-            d = int(self.tail_depth[p])
-            if d == 0 or N[p, 0] < 1.0:
-                continue
-            w = N[p, : self.j_fit + 1]
-            ok = w > 0
-            if np.count_nonzero(ok) >= 3:
-                # least-squares slope of log N_k against log D_k over the fit window; per-bin
-                # counts of log bins have the cumulative slope
-                s, c0 = np.polyfit(lc[ok], np.log(w[ok]), 1)
-                N0 = math.exp(c0 + s * lc[0])
-            else:
-                s, N0 = -2.5, N[p, 0]
-            s = min(max(s, tail.slope_range[0]), tail.slope_range[1])
-            slopes[p] = s
-            A = N0 / (De[0] ** s - De[1] ** s)           # N(>D) = A D^s, matching the fit at bin 0
-            e = self.tail_Dedges[p]
-            cnt = A * (e[:-1] ** s - e[1:] ** s)
-            cnt = np.where(cnt < INTEGER_BELOW, np.floor(cnt + 0.5), cnt)
-            cnt[: T - d] = 0.0                            # this population's tail is shallower
-            out[p] = cnt
+        """Bodies in each tail bin (populations x T) extrapolated from the smallest bins, and the
+        tail slopes (NaN where a population has no tail)."""
+        out, slopes = np.zeros((self.npop, self.T)), np.full(self.npop, np.nan)
+        if self.T:
+            g = self.spec.grid
+            _tail_counts(N, np.log(g.centers[: self.j_fit + 1]), float(g.edges[0]), float(g.edges[1]),
+                         self.tail_Dedges, self.tail_depth, float(self.spec.tail.slope_range[0]),
+                         float(self.spec.tail.slope_range[1]), INTEGER_BELOW, out, slopes)
         return out, slopes
 
     # ---- pairs ------------------------------------------------------------------------------
@@ -585,7 +851,7 @@ class Engine:
                 mask = (G < kk) | ((G == kk) & (p >= t))
                 k_, l_ = kk[mask], ll[mask]
                 tp.append(np.full(k_.size, t)), pp.append(np.full(k_.size, p)), K.append(k_), L.append(l_)
-        cat = (lambda xs, dt=np.int64: np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt))
+        cat = (lambda xs, dt=np.int32: np.ascontiguousarray(np.concatenate(xs).astype(dt)) if xs else np.zeros(0, dt))
         self.ptp, self.ppp, self.pK, self.pL = cat(tp), cat(pp), cat(K), cat(L)
         self.pG = self.pL - T
         self.p_self = (self.ptp == self.ppp) & (self.pG == self.pK)
@@ -593,78 +859,95 @@ class Engine:
         self.pv = self.spec.v_imp[self.ppp, self.ptp]
         self.speeds, inv = np.unique(self.pv, return_inverse=True) if self.pv.size else (np.array([5e3]), np.zeros(0))
         self.p_speed = np.ascontiguousarray(inv.astype(np.int64))
-        self._tables = None
-        self.t_flat = self.ptp * n + self.pK
-        g_ok = self.pG >= 0
-        self.p_flat = np.where(g_ok, self.ppp * n + np.maximum(self.pG, 0), -1)
         self.n_pairs = self.ptp.size
 
-    # ---- one step's deterministic part -------------------------------------------------------
-    def _state_arrays(self, N, M):
-        mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), self.m_nominal)
-        D = sphere_diameter(mean, self.rho[:, None])
-        tailN, slopes = self.tail_counts(N)
-        Next = np.concatenate((tailN, N), axis=1)
-        mext = np.concatenate((self.tail_mass, mean), axis=1)
-        Dext = np.concatenate((self.tail_D, D), axis=1)
-        return mean, D, Next, mext, Dext, slopes
+    # ---- the outcomes of every pair, fixed for the run ------------------------------------------
+    def outcomes(self, fragmentation=None) -> "PairTable":
+        """The collision rate coefficient and the outcome of one collision of every pair of bins
+        (:class:`PairTable`), for the bins' nominal bodies: Q, Q*_D, the relation and the
+        fragment distribution do not change in time, only the number of collisions does.
+        ``fragmentation`` defaults to the spec's (a per-seed sampled model gets its own)."""
+        frag = self.spec.fragmentation if fragmentation is None else fragmentation
+        if self._static is not None and self._static[0] is frag:
+            return self._static[1]
+        spec = self.spec
+        mext = np.concatenate((self.tail_mass, self.m_nominal), axis=1)
+        Dext = np.concatenate((self.tail_D, self.D_nominal), axis=1)
+        qstar = np.stack([np.asarray(pop.qstar(self.D_nominal[t]), float) for t, pop in enumerate(spec.populations)])
+        tp, pp, K, L = self.ptp, self.ppp, self.pK, self.pL
+        Mt, mp, Dt, Dp = self.m_nominal[tp, K], mext[pp, L], self.D_nominal[tp, K], Dext[pp, L]
+        x = 0.5 * mp * self.pv * self.pv / (Mt * qstar[tp, K])
+        flr, flf, q = self._relation(frag, x, Dt, Dp)
+        m = tp.size
+        args = (tp, K, self.pG, Mt, mp, flr, flf, q)
+        keep = self._static_pass(args, np.zeros(m + 1, np.int64), fill=False)[0]
+        sel = np.flatnonzero(keep)
+        args = tuple(np.ascontiguousarray(a[sel]) for a in args)
+        offsets = np.zeros(sel.size + 1, np.int64)
+        self._static_pass(args, offsets, fill=False)
+        offsets = np.cumsum(offsets)
+        out = self._static_pass(args, offsets, fill=True)
+        names = ("keep", "stays", "Mlr", "Mlf", "Mej", "lr_bin", "lf_bin", "head_below", "dlog",
+                 "jlo", "ja", "C", "tot", "Kn", "Km", "qa", "tab")
+        d = dict(zip(names, out))
+        d.pop("keep")
+        # exponent classes of the power-law tails: q2 of every population, then each (population, q)
+        q2 = float(spec.small_slope)
+        key = np.where(d["qa"] == q2, np.nan, d["qa"])
+        shallow = sorted({(int(t), float(k)) for t, k in zip(args[0], key) if np.isfinite(k)})
+        cls_pop = np.array(list(range(self.npop)) + [t for t, _ in shallow], dtype=np.int64)
+        cls_q = [q2] * self.npop + [k for _, k in shallow]
+        index = {c: i + self.npop for i, c in enumerate(shallow)}
+        d["cls"] = np.array([index[(int(t), float(k))] if np.isfinite(k) else int(t) for t, k in zip(args[0], key)],
+                            dtype=np.int32)
+        EF = [edge_powers(self.medges[t], qa) for t, qa in zip(cls_pop, cls_q)]
+        d["E"], d["F"] = (np.ascontiguousarray(np.stack(x)) for x in zip(*EF))
+        d["cls_pop"] = cls_pop
+        pairs = dict(tp=tp, pp=pp, K=K, L=L, G=self.pG, is_self=self.p_self, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf,
+                     q=q, sig=self.pP * 0.25 * (Dt + Dp) ** 2)
+        d["big"] = np.flatnonzero(pairs["Dt"][sel] >= spec.breakup_d_min)
+        d["pf"] = np.ascontiguousarray(np.stack([args[3], args[4]] + [d[k] for k in ("Mlr", "Mlf", "Mej", "head_below",
+                                                                                      "C", "tot", "Kn", "Km")], axis=1))
+        d["pi"] = np.ascontiguousarray(np.stack(
+            [pairs[k][sel] for k in ("tp", "pp", "K", "L", "G")] + [d[k] for k in ("lr_bin", "lf_bin", "jlo", "ja", "cls")]
+            + [d["stays"], offsets[:-1], np.diff(offsets)], axis=1).astype(np.int32))
+        table = PairTable(offsets=offsets, Mt=args[3], mp=args[4],
+                          **{k: np.ascontiguousarray(v[sel]) for k, v in pairs.items()}, **d)
+        self._static = (frag, table)
+        return table
 
-    def rates(self, N, M):
-        """Collision rates [1/s] and outcomes of every pair for the current state."""
-        spec, frag = self.spec, self.fragmentation
-        mean, D, Next, mext, Dext, slopes = self._state_arrays(N, M)
-        qstar = np.stack([np.asarray(pop.qstar(D[t]), float) for t, pop in enumerate(spec.populations)])
-        m = self.n_pairs
-        valid = np.empty(m, np.bool_)
-        rate, Mt, mp, Dt, Dp, x = (np.empty(m) for _ in range(6))
-        _pair_geometry(self.ptp, self.ppp, self.pK, self.pL, self.p_self, self.pP, self.pv, N, Next, mean, mext,
-                       D, Dext, qstar, valid, rate, Mt, mp, Dt, Dp, x)
-        if spec.tabulate_relation:
-            if self._tables is None or self._tables[0] is not frag:
-                tab, eff = frag.tables(self.speeds)
-                self._tables = (frag, tab, eff)
-            _, tab, eff = self._tables
-            w = np.ascontiguousarray(frag.weights(D), dtype=np.float64)
+    def _relation(self, frag, x, Dt, Dp):
+        """(f_lr, f_lf, q) of every pair from the relation (tables in log10 x or direct calls)."""
+        m = x.size
+        if self.spec.tabulate_relation:
+            tab, eff = frag.tables(self.speeds)
+            w = np.ascontiguousarray(frag.weights(self.D_nominal), dtype=np.float64)
             flr, flf, q = np.empty(m), np.empty(m), np.empty(m)
-            _lookup(x, Dp, Dt, valid, self.ptp, self.pK, self.p_speed, w, tab, eff, frag.TABLE_LX0, frag.TABLE_DLX,
-                    frag._log_ratio[0], frag._log_ratio[1] - frag._log_ratio[0], frag._fraction, Q_RANGE[0], Q_RANGE[1],
-                    flr, flf, q)
-        else:
-            flr, flf, q = np.ones(m), np.zeros(m), np.full(m, -2.5)
-            iv = np.flatnonzero(valid)
-            if iv.size:
-                a, b, c = frag.evaluate(x[iv], Dp[iv] / Dt[iv], self.pv[iv], Dt[iv])
-                flr[iv], flf[iv], q[iv] = a, b, c
-            q = np.clip(q, *Q_RANGE)
-            bad = valid & ~(np.isfinite(flr) & np.isfinite(flf) & np.isfinite(q))
-            if np.any(bad):
-                i = int(np.flatnonzero(bad)[0])
-                raise ValueError(f"relation {frag.name} returned a non-finite value for x = {x[i]:g} "
-                                 f"(target D = {Dt[i]:g} m, projectile d = {Dp[i]:g} m, v = {self.pv[i]:g} m/s)")
-        leaves = np.empty(m, np.bool_)
-        mass_left, phi = np.empty(m), np.empty(m)
-        _pair_outcomes(self.ptp, self.pK, self.pG, Mt, mp, flr, flf, q, float(spec.small_slope), self.medges,
-                       self._subbin_slopes(N), spec.tail.skip_mass_adding, rate, leaves, mass_left, phi)
-        return dict(rate=rate, Mt=Mt, mp=mp, Dt=Dt, Dp=Dp, x=x, flr=flr, flf=flf, q=q, phi=phi,
-                    leaves=leaves, mass_left=mass_left, mean=mean, D=D, tail_slopes=slopes,
-                    tail_N=Next[:, : self.T])
+            _lookup(x, Dp, Dt, np.ones(m, np.bool_), self.ptp, self.pK, self.p_speed, w, tab, eff, frag.TABLE_LX0,
+                    frag.TABLE_DLX, frag._log_ratio[0], frag._log_ratio[1] - frag._log_ratio[0], frag._fraction,
+                    Q_RANGE[0], Q_RANGE[1], flr, flf, q)
+            return flr, flf, q
+        flr, flf, q = (np.array(a, dtype=np.float64) for a in frag.evaluate(x, Dp / Dt, self.pv, Dt))
+        bad = ~(np.isfinite(flr) & np.isfinite(flf) & np.isfinite(q))
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"relation {frag.name} returned a non-finite value for x = {x[i]:g} "
+                             f"(target D = {Dt[i]:g} m, projectile d = {Dp[i]:g} m, v = {self.pv[i]:g} m/s)")
+        return flr, flf, np.clip(q, *Q_RANGE)
 
-    def _subbin_slopes(self, N):
-        """Local slope d ln N_bin / d ln m of every bin from its neighbours' counts (central;
-        one-sided at the ends and next to empty bins; 0 where undetermined), limited to [-3, 3]."""
-        lnr = math.log(self.spec.grid.mass_ratio)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lnN = np.where(N > 0, np.log(np.where(N > 0, N, 1.0)), np.nan)
-        down = np.full_like(lnN, np.nan)
-        up = np.full_like(lnN, np.nan)
-        down[:, 1:] = (lnN[:, 1:] - lnN[:, :-1]) / lnr
-        up[:, :-1] = (lnN[:, 1:] - lnN[:, :-1]) / lnr
-        s = np.where(np.isfinite(down) & np.isfinite(up), 0.5 * (down + up),
-                     np.where(np.isfinite(down), down, np.where(np.isfinite(up), up, 0.0)))
-        return np.ascontiguousarray(np.clip(s, -3.0, 3.0))
+    def _static_pass(self, args, offsets, *, fill):
+        m = args[0].size
+        total = int(offsets[-1]) if fill else 0
+        scal = [np.empty(m, dt) for dt in (np.bool_, np.bool_, float, float, float, np.int32, np.int32, float, float,
+                                            np.int32, np.int32, float, float, float, float, float)]
+        tab = np.zeros((total, TABLE_COLUMNS))
+        _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
+                     bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, tab)
+        return scal + [tab]
 
     def _decay_rate(self, D, N):
-        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D)."""
+        """Per-body removal rate [1/s] of every bin by dynamical decay, 1/tau(D) at the bins' mean
+        diameters D (the Boulder code's current radii)."""
         lam = np.zeros((self.npop, self.n))
         for p, pop in enumerate(self.spec.populations):
             occ = N[p] > 0
@@ -685,14 +968,18 @@ class Engine:
                          for pop in self.spec.populations])
 
     # ---- one attempted step -------------------------------------------------------------------
-    def _draw(self, rng, r, lam_dec, N, t, dt):
+    def _draw(self, rng, rate, phi, lam_dec, N, t, dt):
         """Integer collision counts of every pair and dynamically removed bodies of every bin."""
         rounding = self.spec.numerics.rounding
-        counts = _round(rng, r["rate"] * dt, rounding)
-        cross = np.zeros_like(counts)
-        c = (counts > 0) & (r["phi"] != 0.0)
-        if np.any(c):
-            cross[c] = np.minimum(_round(rng, counts[c] * np.abs(r["phi"][c]), rounding), counts[c])
+        if rounding == "poisson":
+            counts = _round(rng, rate * dt, rounding)
+            cross = np.zeros_like(counts)
+            c = (counts > 0) & (phi != 0.0)
+            if np.any(c):
+                cross[c] = np.minimum(_round(rng, counts[c] * np.abs(phi[c]), rounding), counts[c])
+        else:
+            counts, cross = np.empty(rate.size), np.empty(rate.size)
+            _draw_counts(rate, phi, dt, rng.random(2 * rate.size), counts, cross)
         f_pop = np.minimum(self._population_decay(t, t + dt), 1.0)
         p_dec = -np.expm1(-lam_dec * dt + np.log1p(-f_pop)[:, None]) if np.all(f_pop < 1) else \
             np.where(f_pop[:, None] >= 1, 1.0, -np.expm1(-lam_dec * dt))
@@ -702,25 +989,15 @@ class Engine:
             n_dec[occ] = np.minimum(_round(rng, N[occ] * p_dec[occ], rounding), N[occ])
         return counts, cross, n_dec
 
-    def _advance(self, r, counts, cross, n_dec, N, M, t):
-        """State after applying ``counts`` and ``n_dec``; returns (newN, newM, flows) or None if
-        a bin would be left with negative bodies or mass."""
+    def _advance(self, pt, counts, cross, phi, n_dec, N, M, mean):
+        """State after applying ``counts`` and ``n_dec``; returns (newN, newM, flows, eroded) or
+        None if a bin would be left with negative bodies or mass."""
         spec, P, n = self.spec, self.npop, self.n
-        nflat = P * n
-        g_ok = self.p_flat >= 0
-        gain_n = np.zeros((P, n))
-        gain_m = np.zeros((P, n))
-        below = np.zeros(P)
-        bad = _apply(counts, cross, r["phi"], self.ptp, self.pK, r["leaves"], r["Mt"], r["mp"], r["flr"], r["flf"], r["q"],
-                     float(spec.small_slope), self.medges, float(spec.integer_below), gain_n, gain_m, below)
-        if bad:
-            raise RuntimeError(f"internal inconsistency at t = {t / YEAR:.6g} yr: {bad} pairs placed their "
-                               "largest remnant differently in the rate and the outcome pass")
-        tgt = np.bincount(self.t_flat, weights=counts * r["leaves"], minlength=nflat).reshape(P, n)
-        prj = np.bincount(self.p_flat[g_ok], weights=counts[g_ok], minlength=nflat).reshape(P, n)
-        tail_in = np.bincount(self.ppp[~g_ok], weights=(counts * r["mp"])[~g_ok], minlength=P)
-        mean = r["mean"]
-        removed = tgt + prj + n_dec
+        gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
+        below, tail_in = np.zeros(P), np.zeros(P)
+        _apply(counts, cross, phi, pt.pf, pt.pi, pt.tab, self.medges, pt.E, pt.F, pt.cls_pop, float(spec.integer_below),
+               mean, self.tail_mass, gain_n, gain_m, below, removed, tail_in, eroded)
+        removed += n_dec
         newN = N - removed + gain_n
         newM = M - removed * mean + gain_m
         dec_mass = (n_dec * mean).sum(axis=1)
@@ -748,7 +1025,7 @@ class Engine:
         moves = _rebin(newN, newM, self.medges, float(spec.integer_below), below)
         flows = dict(below_grid=below, from_tail=tail_in, decayed=dec_mass - trans_out, transported_out=trans_out,
                      transported_in=trans_in, roundoff=roundoff, moves=moves)
-        return newN, newM, flows
+        return newN, newM, flows, eroded
 
     def _net_loss(self, N, M, newN, newM):
         """Fractions of bodies and of mass each bin lost (net, gains included) in a step."""
@@ -793,26 +1070,20 @@ class Engine:
         limiters = {"loss": 0, "dt_max": 0, "growth": 0, "output": 0}
         i_out = 0
         wall0 = _time.perf_counter()
-        nflat = P * n
-        g_ok = self.p_flat >= 0
+        pt = self.outcomes(self.fragmentation)
+        rate, phi = np.empty(pt.tp.size), np.empty(pt.tp.size)
         while i_out < T_out:
             if steps >= num.max_steps:
                 raise RuntimeError(f"run stopped at t = {t / YEAR:.6g} yr after {steps} steps (numerics.max_steps)")
-            r = self.rates(N, M)
-            rate = r["rate"]
-            lam_dec = self._decay_rate(r["D"], N)
-            # expected events per unit time touching each bin (as target, as projectile, decay)
-            events = np.bincount(self.t_flat, weights=rate, minlength=nflat)
-            events += np.bincount(self.p_flat[g_ok], weights=rate[g_ok], minlength=nflat)
-            events = events.reshape(P, n) + lam_dec * N
-            crossing = np.bincount(self.t_flat, weights=rate * np.abs(r["phi"]), minlength=nflat).reshape(P, n)
+            mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), self.m_nominal)
+            lam_dec = self._decay_rate(sphere_diameter(mean, self.rho[:, None]), N)
+            Next = np.concatenate((self.tail_counts(N)[0], N), axis=1)
             # expected bodies leaving each bin per unit time (targets whose remnant lands elsewhere,
             # projectiles, crossings, decay): gates the number-loss check
-            leaving = np.bincount(self.t_flat, weights=rate * r["leaves"], minlength=nflat)
-            leaving += np.bincount(self.p_flat[g_ok], weights=rate[g_ok], minlength=nflat)
-            leaving = leaving.reshape(P, n) + crossing + lam_dec * N
-            stays_mass = np.where(r["leaves"], 0.0, r["mass_left"])
-            craters = np.bincount(self.t_flat, weights=rate * ~r["leaves"], minlength=nflat).reshape(P, n)
+            leaving, crossing, craters = (np.zeros((P, n)) for _ in range(3))
+            _step_rates(pt.sig, pt.is_self, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.stays, pt.dlog, N, Next,
+                        math.log(spec.grid.mass_ratio), self.lnr, rate, phi, leaving, crossing, craters)
+            leaving += crossing + lam_dec * N
             with np.errstate(divide="ignore", invalid="ignore"):
                 c_rate = np.where(N >= 1, crossing / np.where(N >= 1, N, 1.0), 0.0).max(initial=0.0)
             dt = dt_prop
@@ -824,17 +1095,16 @@ class Engine:
             failure = None
             while True:
                 if dt < num.dt_min and not to_output:
-                    raise RuntimeError(self._diagnose_small_step(t, dt, N, r, failure))
-                counts, cross, n_dec = self._draw(rng, r, lam_dec, N, t, dt)
-                res = self._advance(r, counts, cross, n_dec, N, M, t)
+                    raise RuntimeError(self._diagnose_small_step(t, dt, failure))
+                counts, cross, n_dec = self._draw(rng, rate, phi, lam_dec, N, t, dt)
+                res = self._advance(pt, counts, cross, phi, n_dec, N, M, mean)
                 if res is None:
                     failure = "a bin would be left with negative bodies or mass"
                 else:
-                    newN, newM, flows = res
+                    newN, newM, flows, eroded = res
                     fn, fm = self._net_loss(N, M, newN, newM)
                     loss = np.where(leaving * dt >= num.min_events, np.maximum(fn, fm), 0.0)
                     # cratering erosion of bodies that stay in their bin: many small events
-                    eroded = np.bincount(self.t_flat, weights=counts * stays_mass, minlength=nflat).reshape(P, n)
                     with np.errstate(divide="ignore", invalid="ignore"):
                         fe = np.where((M > 0) & (craters * dt >= num.min_events), eroded / M, 0.0)
                     loss = np.maximum(loss, fe)
@@ -842,7 +1112,7 @@ class Engine:
                     if worst <= num.max_loss_fraction:
                         break
                     p_, k_ = np.unravel_index(int(np.argmax(loss)), loss.shape)
-                    failure = (f"bin {k_} (D = {r['D'][p_, k_]:.4g} m, N = {N[p_, k_]:.4g}) of population "
+                    failure = (f"bin {k_} (D = {self.D_nominal[p_, k_]:.4g} m, N = {N[p_, k_]:.4g}) of population "
                                f"{spec.populations[p_].name!r} lost {100 * worst:.3g}% net")
                 rejected += 1
                 dt *= 0.5
@@ -859,7 +1129,7 @@ class Engine:
                 booked[k] += flows[k]
             rebinned += flows["moves"]
             worst_loss = max(worst_loss, worst)
-            self._record_breakups(breakups, r, counts, t, dt)
+            self._record_breakups(breakups, pt, counts, t, dt)
             N, M = newN, newM
             t += dt
             steps += 1
@@ -889,14 +1159,13 @@ class Engine:
         times = np.concatenate(([spec.t_start], outs))
         return SeedResult(int(seed), times, rec_N, rec_M, rec_budget, breakups, stats)
 
-    def _record_breakups(self, out, r, counts, t, dt):
+    def _record_breakups(self, out, pt, counts, t, dt):
         spec = self.spec
-        big = (counts > 0) & (r["Dt"] >= spec.breakup_d_min)
-        if not np.any(big):
+        idx = pt.big[counts[pt.big] > 0]
+        if idx.size == 0:
             return
-        idx = np.flatnonzero(big)
-        flr = np.clip(r["flr"][idx], 0, 1)
-        flf = np.minimum(np.clip(r["flf"][idx], 0, 1), 1 - flr)
+        flr = np.clip(pt.flr[idx], 0, 1)
+        flf = np.minimum(np.clip(pt.flf[idx], 0, 1), 1 - flr)
         flr = np.where(flr <= flf, 0.0, flr)
         keep = flr <= spec.breakup_max_lr
         if not np.any(keep):
@@ -904,13 +1173,13 @@ class Engine:
         idx, flr, flf = idx[keep], flr[keep], flf[keep]
         rec = np.zeros(idx.size, dtype=BREAKUP_DTYPE)
         rec["time"], rec["dt"] = t + 0.5 * dt, dt
-        rec["target_population"], rec["projectile_population"] = self.ptp[idx], self.ppp[idx]
-        rec["D_target"], rec["D_projectile"] = r["Dt"][idx], r["Dp"][idx]
-        rec["Q_over_QD"], rec["M_lr_over_M_tot"], rec["M_lf_over_M_tot"] = r["x"][idx], flr, flf
-        rec["q"], rec["count"] = r["q"][idx], counts[idx]
+        rec["target_population"], rec["projectile_population"] = pt.tp[idx], pt.pp[idx]
+        rec["D_target"], rec["D_projectile"] = pt.Dt[idx], pt.Dp[idx]
+        rec["Q_over_QD"], rec["M_lr_over_M_tot"], rec["M_lf_over_M_tot"] = pt.x[idx], flr, flf
+        rec["q"], rec["count"] = pt.q[idx], counts[idx]
         out.append(rec)
 
-    def _diagnose_small_step(self, t, dt, N, r, failure):
+    def _diagnose_small_step(self, t, dt, failure):
         return (f"step size fell below numerics.dt_min = {self.spec.numerics.dt_min / YEAR:g} yr at "
                 f"t = {t / YEAR:.6g} yr (dt = {dt / YEAR:.3g} yr): the last attempt failed because {failure} "
                 f"(limit numerics.max_loss_fraction = {self.spec.numerics.max_loss_fraction:g})")
