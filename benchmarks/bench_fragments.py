@@ -4,6 +4,8 @@
     python benchmarks/bench_fragments.py chain   [--legacy] [--from 1.0|3.0] [--out DIR]
     python benchmarks/bench_fragments.py own     [--legacy] [-n 10000] [--seed 0] [--out DIR]
     python benchmarks/bench_fragments.py compare [--seeds 0,1,2] [--out DIR]
+    python benchmarks/bench_fragments.py groups --states A.h5 [B.h5 ...]
+    python benchmarks/bench_fragments.py coarse --states FINE.h5 --cell 374 --out-state COARSE.h5
     python benchmarks/bench_fragments.py contact [--legacy] [--target ours|opensph]
         [--impactor ours|opensph] [--spacing A] [--offset X,Y,Z] [--rotation-seed N]
 
@@ -15,7 +17,9 @@ reaccumulation (paper preset) and catalog; prints M_lr/M_pb, M_lf/M_pb, q and th
 of >= 8 particles next to Eqs. (21)-(24) and to OpenSPH's own state through the same N-body code.
 ``own``: the whole chain from our own set-up of the scene (``breakups impact`` with the scene's
 numbers). ``compare``: OpenSPH's hand-off state and ours (one run per seed) through the same
-N-body code, with the issue's agreement test per seed. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+N-body code, with the issue's agreement test per seed. ``groups``: friends-of-friends groups of
+the hand-off spheres and the median relative speed at fixed separations, per state. ``coarse``:
+a state merged per cell into a coarser one, for ``breakups impact --from-state``. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -235,9 +239,82 @@ def cmd_contact(args):
     describe("ours, same time", s.state())
 
 
+def cmd_groups(args):
+    """Friends-of-friends groups of touching hand-off spheres linked when their relative speed is
+    below f times their mutual escape speed, and the median |dv| of target pairs at fixed
+    separations, for each state in --states."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    from sph.snapshots import read_snapshot
+
+    G = 6.674e-11
+    seps = ((400, 700), (700, 1000), (1000, 1500), (1500, 2500), (2500, 4000))
+    rng = np.random.default_rng(0)
+    print("state: largest groups (fractions of the target) at f = 1, 2, 4, 8 | median |dv| [m/s] at "
+          + ", ".join(f"{a / 1e3:g}-{b / 1e3:g}" for a, b in seps) + " km")
+    for path in args.states:
+        st = read_snapshot(path, groups=False).state
+        R = np.cbrt(3.0 * st.m / (4.0 * np.pi * st.rho))
+        i, j = cKDTree(st.x).query_pairs(2.0 * R.max(), output_type="ndarray").T
+        touch = np.linalg.norm(st.x[j] - st.x[i], axis=1) < R[i] + R[j]
+        i, j = i[touch], j[touch]
+        dv = np.linalg.norm(st.v[j] - st.v[i], axis=1)
+        ve = np.sqrt(2.0 * G * (st.m[i] + st.m[j]) / (R[i] + R[j]))
+        mt = st.m[st.body == 0].sum()
+        groups = []
+        for f in (1, 2, 4, 8):
+            k = dv < f * ve
+            _, lab = connected_components(coo_matrix((np.ones(k.sum()), (i[k], j[k])), shape=(st.n, st.n)),
+                                          directed=False)
+            g = np.sort(np.bincount(lab, weights=st.m))[::-1] / mt
+            groups.append(f"{g[0]:.3f}/{g[1]:.4f}")
+        x, v = st.x[st.body == 0], st.v[st.body == 0]
+        tree, sel = cKDTree(x), rng.choice(len(x), min(len(x), 1500), replace=False)
+        med = []
+        for lo, hi in seps:
+            d = [np.linalg.norm(v[js] - v[a], axis=1) for a in sel
+                 for js in [np.array([b for b in tree.query_ball_point(x[a], hi)
+                                      if np.linalg.norm(x[b] - x[a]) >= lo], dtype=np.int64)] if js.size]
+            med.append(f"{np.median(np.concatenate(d)):.2f}")
+        print(f"{path}: " + " ".join(groups) + " | " + " ".join(med))
+
+
+def cmd_coarse(args):
+    """Merge the particles of each cubic cell of --cell metres and body into one (mass, momentum,
+    volume, mass-weighted u, p, c_s and damage kept) and write the coarser state to --out-state:
+    the hand-off and reaccumulation of a fine state at a coarser granularity."""
+    from sph.initial import smoothing_length
+    from sph.snapshots import read_snapshot, write_snapshot
+    from sph.state import ParticleState
+
+    st = read_snapshot(args.states[0], groups=False).state
+    key = np.floor((st.x - st.x.min(0)) / args.cell).astype(np.int64)
+    key = ((key[:, 0] * 100003 + key[:, 1]) * 100003 + key[:, 2]) * 2 + st.body
+    inv = np.unique(key, return_inverse=True)[1].ravel()
+    n = int(inv.max()) + 1
+    m = np.bincount(inv, st.m, n)
+    out = ParticleState.empty(n, t=st.t)
+    out.m[:] = m
+    for k in range(3):
+        out.x[:, k] = np.bincount(inv, st.m * st.x[:, k], n) / m
+        out.v[:, k] = np.bincount(inv, st.m * st.v[:, k], n) / m
+    out.rho[:] = m / np.bincount(inv, st.m / st.rho, n)
+    for name in ("u", "p", "cs", "damage"):
+        getattr(out, name)[:] = np.bincount(inv, st.m * getattr(st, name), n) / m
+    out.body[:] = np.bincount(inv, st.body, n) // np.bincount(inv, None, n).astype(np.int64)
+    out.h[:] = smoothing_length(out.m, out.rho, 1.2)
+    write_snapshot(args.out_state, out)
+    print(f"{args.states[0]}: {st.n} particles -> {n} in {args.out_state}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("command", choices=("window", "chain", "own", "compare", "contact"))
+    p.add_argument("command", choices=("window", "chain", "own", "compare", "contact", "groups", "coarse"))
+    p.add_argument("--states", nargs="+", default=[], metavar="H5", help="snapshots for groups / coarse")
+    p.add_argument("--cell", type=float, default=374.0, help="cell size of coarse [m]")
+    p.add_argument("--out-state", default="coarse.h5", help="output snapshot of coarse")
     p.add_argument("--legacy", action="store_true", help="the previous rheology defaults")
     p.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=JSON")
     p.add_argument("--from", dest="start", default="1.0", choices=("1.0", "3.0"))
@@ -252,7 +329,7 @@ def main(argv=None):
     p.add_argument("--rotation-seed", type=int, default=None)
     args = p.parse_args(argv)
     {"window": cmd_window, "chain": cmd_chain, "own": cmd_own, "compare": cmd_compare,
-     "contact": cmd_contact}[args.command](args)
+     "contact": cmd_contact, "groups": cmd_groups, "coarse": cmd_coarse}[args.command](args)
 
 
 if __name__ == "__main__":
