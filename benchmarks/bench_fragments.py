@@ -251,7 +251,6 @@ def cmd_groups(args):
 
     G = 6.674e-11
     seps = ((400, 700), (700, 1000), (1000, 1500), (1500, 2500), (2500, 4000))
-    rng = np.random.default_rng(0)
     print("state: largest groups (fractions of the target) at f = 1, 2, 4, 8 | median |dv| [m/s] at "
           + ", ".join(f"{a / 1e3:g}-{b / 1e3:g}" for a, b in seps) + " km")
     for path in args.states:
@@ -271,12 +270,15 @@ def cmd_groups(args):
             g = np.sort(np.bincount(lab, weights=st.m))[::-1] / mt
             groups.append(f"{g[0]:.3f}/{g[1]:.4f}")
         x, v = st.x[st.body == 0], st.v[st.body == 0]
-        tree, sel = cKDTree(x), rng.choice(len(x), min(len(x), 1500), replace=False)
+        sel = np.random.default_rng(0).choice(len(x), min(len(x), 1500), replace=False)
+        tree = cKDTree(x)
         med = []
         for lo, hi in seps:
-            d = [np.linalg.norm(v[js] - v[a], axis=1) for a in sel
-                 for js in [np.array([b for b in tree.query_ball_point(x[a], hi)
-                                      if np.linalg.norm(x[b] - x[a]) >= lo], dtype=np.int64)] if js.size]
+            d = []
+            for a in sel:
+                js = np.asarray(tree.query_ball_point(x[a], hi), dtype=np.int64)
+                js = js[np.linalg.norm(x[js] - x[a], axis=1) >= lo]
+                d.append(np.linalg.norm(v[js] - v[a], axis=1))
             med.append(f"{np.median(np.concatenate(d)):.2f}")
         print(f"{path}: " + " ".join(groups) + " | " + " ".join(med))
 
