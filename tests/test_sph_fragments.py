@@ -4,7 +4,7 @@ Unit tests of each option of the damaged-material rheology (damaged yield stress
 over undamaged pairs of one body, the derivative criterion's small-value rule, the
 corrected stress work) and of the randomly turned lattices, and a regression test against OpenSPH's reference states: our solver,
 started from OpenSPH's state 0.62 s after contact, must reach its state 2 s later. The old
-defaults fail it (slow mass 0.618 against 0.506, neighbour speed ratio 3.35 against 5.10).
+defaults fail it (slow mass 0.617 against 0.504, neighbour speed ratio 3.35 against 5.10).
 """
 import math
 
@@ -196,8 +196,8 @@ REF = "opensph_reference/opensph_1e4_d1km_5kms_45deg_t{}s.h5"
 @pytest.mark.slow
 def test_from_opensph_state_reaches_its_state_two_seconds_later(shared_data):
     """From OpenSPH's state at 0.62 s after contact to 2.62 s (N = 1e4): the default rheology
-    gives the reference's slow mass (measured 0.517 vs 0.506; old defaults 0.618) and the
-    neighbour speed ratio of its hand-off spheres (4.80 vs 5.10; old defaults 3.35)."""
+    gives the reference's slow mass (measured 0.518 vs 0.504; old defaults 0.617) and the
+    neighbour speed ratio of its hand-off spheres (4.82 vs 5.10; old defaults 3.35)."""
     from sph.diagnostics import energy_partition, neighbour_binding
     from sph.snapshots import read_snapshot
 
