@@ -54,7 +54,7 @@ from numba import njit, prange
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
 from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, _bin_of_mass,
-                                  _expand_amplitudes, _pack_tables,
+                                  _expand_amplitudes, _pack_tables, _tail_buffers,
                                   _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
                                   edge_powers)
 
@@ -287,14 +287,7 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
     distribution) than the target brought are switched off (``keep`` False), the Boulder
     code's rule: the extrapolated tail must not feed mass into the model.
     """
-    nmax = medges.shape[1]
-    scc = np.empty(nmax)
-    scp = np.empty(nmax)
-    sfn = np.empty(nmax)
-    sfp = np.empty(nmax)
-    sdn = np.empty(nmax)
-    sdm = np.empty(nmax)
-    sfd = np.empty(nmax, np.int64)
+    scc, scp, sfn, sfp, sdn, sdm, sfd = _tail_buffers(medges.shape[1])
     for i in range(tp.size):
         t, k = tp[i], K[i]
         me = medges[t]

@@ -259,6 +259,13 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, f
     return jlo, ja, C, tot, Kn, Km, qa
 
 
+@njit(cache=True)
+def _tail_buffers(n):
+    """Scratch arrays (cc, cp, fn, fp, fdn, fdm, fd) of length ``n`` for :func:`_tail_tables`."""
+    return (np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(n, np.int64))
+
+
 @njit(cache=True, inline="always")
 def _put(count, wm, dn, dm, medges, j, gain_n, gain_m):
     """Add ``count`` groups of dn bodies of mass dm (mass weight ``wm``) to the bin holding their
@@ -410,13 +417,7 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
     if Mrest <= 0.0:
         return Mlr, lr_bin, Mlf, below, stays
     m = lf + 1
-    cc = np.empty(m)
-    cp = np.empty(m)
-    fn = np.empty(m)
-    fp = np.empty(m)
-    fdn = np.empty(m)
-    fdm = np.empty(m)
-    fd = np.empty(m, np.int64)
+    cc, cp, fn, fp, fdn, fdm, fd = _tail_buffers(m)
     jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, cc, cp, fn, fp, fdn,
                                                fdm, fd)
     E = np.empty((1, medges.size))
