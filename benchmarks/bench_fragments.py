@@ -247,24 +247,19 @@ def cmd_groups(args):
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
+    from sph.diagnostics import touching_pairs
     from sph.snapshots import read_snapshot
 
-    G = 6.674e-11
     seps = ((400, 700), (700, 1000), (1000, 1500), (1500, 2500), (2500, 4000))
     print("state: largest groups (fractions of the target) at f = 1, 2, 4, 8 | median |dv| [m/s] at "
           + ", ".join(f"{a / 1e3:g}-{b / 1e3:g}" for a, b in seps) + " km")
     for path in args.states:
         st = read_snapshot(path, groups=False).state
-        R = np.cbrt(3.0 * st.m / (4.0 * np.pi * st.rho))
-        i, j = cKDTree(st.x).query_pairs(2.0 * R.max(), output_type="ndarray").T
-        touch = np.linalg.norm(st.x[j] - st.x[i], axis=1) < R[i] + R[j]
-        i, j = i[touch], j[touch]
-        dv = np.linalg.norm(st.v[j] - st.v[i], axis=1)
-        ve = np.sqrt(2.0 * G * (st.m[i] + st.m[j]) / (R[i] + R[j]))
+        i, j, ratio = touching_pairs(st)
         mt = st.m[st.body == 0].sum()
         groups = []
         for f in (1, 2, 4, 8):
-            k = dv < f * ve
+            k = ratio < f
             _, lab = connected_components(coo_matrix((np.ones(k.sum()), (i[k], j[k])), shape=(st.n, st.n)),
                                           directed=False)
             g = np.sort(np.bincount(lab, weights=st.m))[::-1] / mt

@@ -69,6 +69,20 @@ def energy_partition(state, v_imp: float, G: float = G_SI) -> dict:
     }
 
 
+def touching_pairs(state, idx=None, G: float = G_SI):
+    """(i, j, v_rel / v_esc) of the touching hand-off spheres (Eq. 12) among particles ``idx``
+    (all when None): a pair touches when its distance is below R_i + R_j, and v_esc =
+    sqrt(2 G (m_i + m_j) / (R_i + R_j)) is its mutual escape speed."""
+    r = sphere_radius(state.m, state.rho)
+    idx = np.arange(state.n) if idx is None else np.asarray(idx)
+    pairs = cKDTree(state.x[idx]).query_pairs(2.0 * float(r[idx].max()), output_type="ndarray")
+    i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
+    touch = np.linalg.norm(state.x[i] - state.x[j], axis=1) < r[i] + r[j]
+    i, j = i[touch], j[touch]
+    vrel = np.linalg.norm(state.v[i] - state.v[j], axis=1)
+    return i, j, vrel / np.sqrt(2.0 * G * (state.m[i] + state.m[j]) / (r[i] + r[j]))
+
+
 def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> dict:
     """Relative speeds of touching hand-off spheres against their mutual escape speed.
 
@@ -81,7 +95,6 @@ def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> d
     ``ratio_median`` and ``ratio_q25`` (quantiles of v_rel / v_esc) and ``bound_per_particle``
     (bound touching pairs per particle considered).
     """
-    r = sphere_radius(state.m, state.rho)
     keep = np.ones(state.n, dtype=bool)
     if exclude_largest > 0.0:
         w = state.m / state.m.sum()
@@ -91,16 +104,7 @@ def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> d
     if idx.size < 2:
         return {"pairs": 0, "bound_fraction": float("nan"), "ratio_median": float("nan"),
                 "ratio_q25": float("nan"), "bound_per_particle": 0.0, "particles": int(idx.size)}
-    x = state.x[idx]
-    tree = cKDTree(x)
-    pairs = tree.query_pairs(2.0 * float(r[idx].max()), output_type="ndarray")
-    i, j = idx[pairs[:, 0]], idx[pairs[:, 1]]
-    d = np.linalg.norm(state.x[i] - state.x[j], axis=1)
-    touch = d < r[i] + r[j]
-    i, j = i[touch], j[touch]
-    vrel = np.linalg.norm(state.v[i] - state.v[j], axis=1)
-    vesc = np.sqrt(2.0 * G * (state.m[i] + state.m[j]) / (r[i] + r[j]))
-    ratio = vrel / vesc
+    _, _, ratio = touching_pairs(state, idx, G)
     n = int(ratio.size)
     if n == 0:
         return {"pairs": 0, "bound_fraction": 0.0, "ratio_median": float("nan"),
