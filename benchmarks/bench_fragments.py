@@ -7,6 +7,7 @@
     python benchmarks/bench_fragments.py groups --states A.h5 [B.h5 ...]
     python benchmarks/bench_fragments.py coarse --states FINE.h5 --cell 374 --out-state COARSE.h5
     python benchmarks/bench_fragments.py states --states A.h5 [B.h5 ...]
+    python benchmarks/bench_fragments.py collisions [--states STATE PREVIOUS] [--models RULE/MODEL,...]
     python benchmarks/bench_fragments.py contact [--legacy] [--target ours|opensph]
         [--impactor ours|opensph] [--spacing A] [--offset X,Y,Z] [--rotation-seed N]
 
@@ -23,7 +24,10 @@ N-body code, with the issue's agreement test per seed. ``groups``: friends-of-fr
 the hand-off spheres and the median relative speed at fixed separations, per state. ``coarse``:
 a state merged per cell into a coarser one, for ``breakups impact --from-state``. ``states``: per
 snapshot, the target's damage, the energy partition, the slow mass and where the target's kinetic
-energy sits. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+energy sits. ``collisions``: one hand-off state (default OpenSPH's at 10.4 s) through our hand-off
+and N-body code (fast preset) under each contact rule / collision model pair (default
+mutual/merge, mutual/merge_or_bounce, bound/merge, approaching/merge, approaching/merge_or_bounce),
+next to OpenSPH's own N-body on its state. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -205,6 +209,32 @@ def cmd_compare(args):
               + ("reference" if label == "OpenSPH" else " ".join("yes" if o else "NO" for o in ok)))
 
 
+def cmd_collisions(args):
+    """The N-body phase's contact rule and collision model on one hand-off state."""
+    from sph.handoff import HandoffSettings
+    from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
+    from sph.snapshots import read_snapshot
+
+    files = args.states or [REF.format("10.4"), REF.format("8.0")]
+    if len(files) != 2:
+        sys.exit("bench_fragments collisions: --states takes STATE PREVIOUS")
+    state, prev = (read_snapshot(data(f), groups=False).state for f in files)
+    print(f"# {files[0]}: {state.n} particles at t = {state.t:.2f} s; fast preset"
+          + ("; OpenSPH's own N-body on its 1e4 state: 0.366, 0.0340, -2.58, 25 of >= 8" if not args.states else ""))
+    print(f"{'rule/model':28s} {'M_lr/M_pb':>9s} {'M_lf/M_pb':>9s} {'q':>6s} {'bodies':>7s} {'>=8':>4s} "
+          f"{'mergers':>8s} {'bounces':>8s} {'N-body wall':>11s}")
+    for item in args.models.split(","):
+        rule, model = item.split("/")
+        cfg = ImpactConfig(handoff=HandoffSettings(contact_rule=rule),
+                           reaccumulation=fast_reaccumulation(contact_rule=rule, collision_model=model))
+        run = run_impact(cfg, Path(args.out) / f"{rule}_{model}", state=state, previous=prev, progress=False,
+                         log=lambda m: None)
+        s, cat, re = run.catalog.summary(), run.catalog, run.reaccumulation
+        n8 = int((np.asarray(cat.n_particles) >= 8).sum())
+        print(f"{item:28s} {s['M_lr/M_pb']:9.3f} {s['M_lf/M_pb']:9.4f} {s['q']:6.2f} {s['n_fragments']:7d} {n8:4d} "
+              f"{re.merges['t'].size:8d} {re.n_bounces:8d} {run.timings['reaccumulate']:9.0f} s", flush=True)
+
+
 def cmd_contact(args):
     import math
 
@@ -351,7 +381,7 @@ def cmd_coarse(args):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("command", choices=("window", "chain", "own", "compare", "contact", "groups", "coarse",
-                                       "states"))
+                                       "states", "collisions"))
     p.add_argument("--states", nargs="+", default=[], metavar="H5", help="snapshots for groups / coarse, START END of window")
     p.add_argument("--cell", type=float, default=374.0, help="cell size of coarse [m]")
     p.add_argument("--out-state", default="coarse.h5", help="output snapshot of coarse")
@@ -367,10 +397,13 @@ def main(argv=None):
     p.add_argument("--spacing", type=float, default=None, help="HCP target of this spacing [m]")
     p.add_argument("--offset", default="0,0,0", help="lattice shift X,Y,Z [m] (with --spacing)")
     p.add_argument("--rotation-seed", type=int, default=None)
+    p.add_argument("--models", default="mutual/merge,mutual/merge_or_bounce,bound/merge,approaching/merge,"
+                                        "approaching/merge_or_bounce",
+                   help="RULE/MODEL pairs of `collisions`, comma-separated")
     args = p.parse_args(argv)
     {"window": cmd_window, "chain": cmd_chain, "own": cmd_own, "compare": cmd_compare,
      "contact": cmd_contact, "groups": cmd_groups, "coarse": cmd_coarse,
-     "states": cmd_states}[args.command](args)
+     "states": cmd_states, "collisions": cmd_collisions}[args.command](args)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from sph.handoff import (Bodies, HandoffSettings, HandoffWarning, contact_pairs, handoff, merge_contacts,
+from sph.handoff import (G_SI, Bodies, HandoffSettings, HandoffWarning, contact_pairs, handoff, merge_contacts,
                          read_handoff, sphere_radius, write_handoff)
 from sph.state import IMPACTOR, TARGET, ParticleState
 
@@ -250,15 +250,16 @@ def test_contacts_that_appear_after_merging_are_resolved():
     assert np.all(label[:35] == label[0])
 
 
-@pytest.mark.parametrize("rule, n_bodies", [("bound", 5), ("mutual", 6)])
+@pytest.mark.parametrize("rule, n_bodies", [("bound", 5), ("mutual", 6), ("approaching", 5)])
 def test_one_pass_matches_rebound_with_the_other_rules(rule, n_bodies):
-    """The bound and mutual rules through REBOUND's own collision search (our merging callback)."""
+    """The bound, mutual and approaching rules through REBOUND's own collision search (our
+    merging callback)."""
     from sph.nbody import Reaccumulation, ReaccumulationSettings
 
     b = cluster_scene()
     ours, _, rounds = merge_contacts(b, rule)
     # E and F separate at 5 m/s, far above their mutual escape speed: they stay apart; C and D
-    # approach at 0.3 m/s, also above it: they merge under "bound" only
+    # approach at 0.3 m/s, also above it: they merge under "bound" and "approaching" only
     assert len(ours) == n_bodies
     s = ReaccumulationSettings(dt=1e-6, n_steps=60, G=1e-30, contact_rule=rule, cutoff_radius=1e3,
                                ballistic_factor=math.inf)
@@ -321,3 +322,31 @@ def test_later_passes_that_test_only_merged_bodies_find_every_contact(rule):
     o, t = _sorted(ours), _sorted(current)
     assert len(o) == len(t)
     assert np.allclose(o.m, t.m, rtol=1e-13) and np.allclose(o.x, t.x, rtol=1e-12, atol=1e-9)
+
+
+def test_approaching_rule_lets_a_bound_receding_overlap_pass_until_it_turns_back():
+    """pkdgrav-like rule: two overlapping spheres receding at 0.3 of their mutual escape speed
+    are bound. "bound" and "mutual" merge them at the hand-off; "approaching" does not, and the
+    N-body phase merges them only once gravity has turned them back (after their apex)."""
+    from sph.nbody import Reaccumulation, ReaccumulationSettings
+
+    R, rho = 100.0, 2700.0
+    m = 4.0 / 3.0 * math.pi * rho * R ** 3
+    d = 1.9 * R
+    u = 0.3 * math.sqrt(2.0 * G_SI * 2 * m / d)
+    b = Bodies(np.array([[-0.5 * d, 0, 0], [0.5 * d, 0, 0]]), np.array([[-0.5 * u, 0, 0], [0.5 * u, 0, 0]]),
+               np.array([m, m]), np.array([R, R]))
+    assert contact_pairs(b, "bound")[0].size == 1 and contact_pairs(b, "mutual")[0].size == 1
+    assert contact_pairs(b, "approaching")[0].size == 0
+    assert contact_pairs(Bodies(b.x, -b.v, b.m, b.r), "approaching")[0].size == 1  # approaching: merges
+    s = ReaccumulationSettings(dt=1.0, n_steps=20000, contact_rule="approaching", ballistic_factor=math.inf,
+                               cutoff_radius=1e5)
+    res = Reaccumulation(b, s).run()
+    assert res.merges["t"].size == 1
+    # radial two-body motion out to the apex s_max = d / (1 - 0.09) and back to contact at 2R
+    from scipy.integrate import quad
+
+    mu, s_max = G_SI * 2 * m, d / (1.0 - 0.09)
+    t_of = lambda a: quad(lambda r: 1.0 / math.sqrt(2.0 * mu * (1.0 / r - 1.0 / s_max)), a, s_max)[0]
+    t_contact = t_of(d) + t_of(2 * R)
+    assert t_contact - 1e-6 <= res.merges["t"][0] <= t_contact + s.dt

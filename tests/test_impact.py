@@ -128,7 +128,7 @@ def test_cli_impact_from_a_state(tmp_path, capsys):
     st = synthetic_breakup(800, "cratering", seed=2)
     snap = write_snapshot(tmp_path / "state.h5", st)
     code = main(["impact", "--from-state", str(snap), "-o", str(tmp_path / "out"), "--n-steps", "300",
-                 "--contact-rule", "bound", "--no-progress"])
+                 "--contact-rule", "approaching", "--collision-model", "merge_or_bounce", "--no-progress"])
     out = capsys.readouterr().out
     assert code == 0
     for key in ("M_lr/M_pb", "M_lf/M_pb", "q ", "fragments", "wall time per stage"):
@@ -136,7 +136,8 @@ def test_cli_impact_from_a_state(tmp_path, capsys):
     assert (tmp_path / "out" / "catalog.h5").exists()
     cfg = ImpactConfig.from_toml(tmp_path / "out" / "config.toml")
     assert cfg.reaccumulation.n_steps == 300 and cfg.fragmentation is None
-    assert cfg.handoff.contact_rule == cfg.reaccumulation.contact_rule == "bound"  # both stages
+    assert cfg.handoff.contact_rule == cfg.reaccumulation.contact_rule == "approaching"  # both stages
+    assert cfg.reaccumulation.collision_model == "merge_or_bounce"
     with pytest.raises(SystemExit):
         main(["impact", "--d-proj", "1", "--q-ratio", "2"])
 

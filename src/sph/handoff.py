@@ -14,7 +14,9 @@ merged, and the pass is repeated on the merged bodies until no pair is in contac
 (:func:`merge_contacts`). Which overlapping pairs are "in contact" is the contact rule
 (:func:`contact_pairs`): ``"mutual"`` (default) merges only pairs bound to each other
 (relative speed below their mutual escape speed); ``"bound"`` also merges overlapping pairs
-that approach; ``"overlap"`` merges every overlap, as REBOUND's linetree search with its
+that approach; ``"approaching"`` merges only the overlapping pairs that approach, whatever their
+speed, and ignores receding ones even when bound (pkdgrav's collision prediction, which
+tests approaching pairs only); ``"overlap"`` merges every overlap, as REBOUND's linetree search with its
 built-in merging does. On real SPH output at t = 10 s the damaged target is still one
 contiguous lattice whose neighbours approach and recede at m/s in compression waves: under
 "bound" or "overlap" it percolates into a single body (M_lr = 0.995 M_tot for a
@@ -44,7 +46,7 @@ G_SI = 6.674e-11
 #: Energy of complete vaporisation of basalt, u_cv of Table 1 [J/kg].
 BASALT_U_CV = 1.82e7
 #: Contact rules: which overlapping pairs merge (at the hand-off and in the N-body phase).
-CONTACT_RULES = ("bound", "overlap", "mutual")
+CONTACT_RULES = ("bound", "overlap", "mutual", "approaching")
 
 
 class HandoffWarning(UserWarning):
@@ -310,7 +312,8 @@ def _contact_edges(x, v, m, r, big_radius, rule, G, active):
 @njit(cache=True)
 def _in_contact(x, v, m, r, i, j, rule, G):
     """Overlap, and for rule 1 ("bound") approaching or bound, dv.dx <= 0 or
-    |dv|^2 |dx| <= 2 G (m_i + m_j); for rule 2 ("mutual") bound; rule 0 ("overlap") nothing more."""
+    |dv|^2 |dx| <= 2 G (m_i + m_j); for rule 2 ("mutual") bound; for rule 3 ("approaching")
+    dv.dx <= 0; rule 0 ("overlap") nothing more."""
     dx = x[i, 0] - x[j, 0]
     dy = x[i, 1] - x[j, 1]
     dz = x[i, 2] - x[j, 2]
@@ -323,6 +326,8 @@ def _in_contact(x, v, m, r, i, j, rule, G):
     ux = v[i, 0] - v[j, 0]
     uy = v[i, 1] - v[j, 1]
     uz = v[i, 2] - v[j, 2]
+    if rule == 3:
+        return ux * dx + uy * dy + uz * dz <= 0.0
     if rule == 1 and ux * dx + uy * dy + uz * dz <= 0.0:
         return True
     return (ux * ux + uy * uy + uz * uz) * math.sqrt(d2) <= 2.0 * G * (m[i] + m[j])
@@ -439,7 +444,9 @@ def contact_pairs(bodies: Bodies, rule: str = "mutual", G: float = G_SI, *,
     bound to each other; overlapping pairs moving faster than their mutual escape speed, in
     any direction, are left to the N-body phase (which lets them pass while they overlap),
     so the compression waves still running through a contiguous SPH body at hand-off do not
-    glue it together.
+    glue it together. ``"approaching"``: overlapping pairs that approach (dv.dx <= 0), however
+    fast; receding ones pass even when bound (pkdgrav: collisions are predicted for
+    approaching pairs only).
     """
     if rule not in CONTACT_RULES:
         raise ValueError(f"contact rule must be one of {CONTACT_RULES}, got {rule!r}")
@@ -449,7 +456,7 @@ def contact_pairs(bodies: Bodies, rule: str = "mutual", G: float = G_SI, *,
     if active.shape != (len(bodies),):
         raise ValueError(f"active must hold one bool per body ({len(bodies)}), got shape {active.shape}")
     big = 4.0 * float(np.median(bodies.r))
-    code = {"overlap": 0, "bound": 1, "mutual": 2}[rule]
+    code = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}[rule]
     return _contact_edges(bodies.x, bodies.v, bodies.m, bodies.r, big, code, float(G), active)
 
 

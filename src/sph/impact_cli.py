@@ -39,9 +39,12 @@ def register(subparsers) -> None:
     nb = p.add_argument_group("reaccumulation (--preset is ignored with --config; --dt, --n-steps are not)")
     nb.add_argument("--preset", choices=("fast", "paper"), default="fast",
                     help="paper: dt 5 s x 50,000 steps, no shortcut; fast (default): validated shortcuts")
-    nb.add_argument("--contact-rule", choices=("bound", "overlap", "mutual"),
+    nb.add_argument("--contact-rule", choices=("bound", "overlap", "mutual", "approaching"),
                     help="which touching spheres merge, at the hand-off and in the N-body phase "
                          "(default mutual; see sph.handoff.contact_pairs)")
+    nb.add_argument("--collision-model", choices=("merge", "merge_or_bounce"),
+                    help="what a new contact in the N-body phase does: merge (default; the paper's "
+                         "perfect sticking) or merge_or_bounce (OpenSPH's; see sph.nbody)")
     nb.add_argument("--dt", type=float, metavar="S", help="N-body time step [s] (overrides the preset)")
     nb.add_argument("--n-steps", type=int, metavar="N", help="number of N-body steps (overrides the preset)")
     p.add_argument("--config", metavar="TOML", help="full run configuration (as written to <out>/config.toml)")
@@ -78,6 +81,8 @@ def build_config(args):
         changes["dt"] = args.dt
     if args.n_steps is not None:
         changes["n_steps"] = args.n_steps
+    if args.collision_model is not None:
+        changes["collision_model"] = args.collision_model
     if args.contact_rule is not None:  # both stages at once: ImpactConfig checks that they agree
         changes["contact_rule"] = args.contact_rule
         outer["handoff"] = dataclasses.replace(cfg.handoff, contact_rule=args.contact_rule)

@@ -46,6 +46,22 @@ pair overlapping in true radii as passing, so bodies that came into true contact
 never merged: on the real N = 1e4 scene it gave M_lr/M_pb = 0.17 and 5,467 fragments,
 against 0.43 and 1,762 with the exemption list (docs/performance.md).
 
+Contacts found during a step (pairs not exempt) follow ``collision_model``:
+
+* ``"merge"`` (default; the paper's pkdgrav runs, "perfect sticking only, no bouncing"): every
+  contact merges.
+* ``"merge_or_bounce"`` (OpenSPH's reaccumulation preset, ``MergingCollisionHandler`` with an
+  ``ElasticBounceHandler`` fallback): a pair merges when it is slow, |v_rel|^2 merge_limit <
+  2 G (m_1 + m_2) / (R_1 + R_2) (OpenSPH: merge_limit 4, i.e. below half the mutual escape
+  speed), and the merger would spin below breakup, |omega|^2 rotation_limit <= G M / R^3 with
+  omega = L / (0.4 M R^2) and L the pair's spin plus orbital angular momentum about its centre
+  of mass; otherwise it bounces, its relative velocity at the contact point split along the
+  line of centres, the normal part reversed and scaled by restitution_normal (0.5) and the
+  tangential part by restitution_tangent (1). A pair overlapping while it recedes (after a
+  bounce) passes. Bodies then carry a spin angular momentum (zero at the hand-off: SPH
+  particles have none), summed over their mergers; with restitution_tangent < 1 a bounce loses
+  angular momentum, as in OpenSPH.
+
 Checkpoints (our own HDF5, written atomically) hold the full state: REBOUND's particles in
 their order, REBOUND's collision-shuffling seed, the ballistic bodies, the escaped table and
 the merge log. A resumed run continues bit for bit as if it had not been interrupted (the
@@ -84,6 +100,8 @@ if ctypes.sizeof(rebound.Particle) % 8 or _COL != {"x": 0, "vx": 3, "m": 9, "r":
                       f"(rebound {rebound.__version__})")
 
 CHECKPOINT_FORMAT = "asteroid-breakups reaccumulation checkpoint"
+COLLISION_MODELS = ("merge", "merge_or_bounce")
+_RULE_CODE = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}  # as in sph.handoff
 
 
 @dataclass(frozen=True)
@@ -105,8 +123,17 @@ class ReaccumulationSettings:
         ``"bound"`` lets a pair that overlapped already at the start of the step and separates
         faster than its mutual escape speed fly apart; ``"mutual"`` lets such a pair pass
         whenever it moves faster than its mutual escape speed, approaching or not;
+        ``"approaching"`` lets it pass while it separates, bound or not (pkdgrav's);
         ``"overlap"`` merges every pair found (REBOUND's built-in behaviour). A pair that was
         apart at the start of the step always merges. Use the rule of the hand-off.
+    collision_model
+        What a contact found during a step does (module docstring): ``"merge"`` (the paper's
+        perfect sticking) or ``"merge_or_bounce"`` (OpenSPH's).
+    merge_limit, rotation_limit, restitution_normal, restitution_tangent
+        Parameters of ``"merge_or_bounce"``: merge when |v_rel|^2 merge_limit is below the
+        squared mutual escape speed 2 G (m_1 + m_2) / (R_1 + R_2) and |omega|^2 rotation_limit
+        below G M / R^3; otherwise bounce with these coefficients of restitution (OpenSPH's
+        preset: 4, 1, 0.5, 1).
     ballistic_factor
         Unbound outgoing bodies faster than this many v_esc are integrated ballistically
         outside REBOUND (module docstring); ``math.inf`` keeps every body in REBOUND.
@@ -130,6 +157,11 @@ class ReaccumulationSettings:
     cutoff_factor: float = 20.0
     cutoff_radius: float | None = None
     contact_rule: str = "mutual"
+    collision_model: str = "merge"
+    merge_limit: float = 4.0
+    rotation_limit: float = 1.0
+    restitution_normal: float = 0.5
+    restitution_tangent: float = 1.0
     ballistic_factor: float = 30.0
     check_interval: int = 10
     dt_max: float | None = None
@@ -150,6 +182,12 @@ class ReaccumulationSettings:
             positive(self.cutoff_radius, "m", "cutoff_radius")
         if self.contact_rule not in CONTACT_RULES:
             raise ValueError(f"contact_rule must be one of {CONTACT_RULES}, got {self.contact_rule!r}")
+        if self.collision_model not in COLLISION_MODELS:
+            raise ValueError(f"collision_model must be one of {COLLISION_MODELS}, got {self.collision_model!r}")
+        positive(self.merge_limit, "", "merge_limit")
+        in_range(self.rotation_limit, "", "rotation_limit", 0.0, np.inf)
+        in_range(self.restitution_normal, "", "restitution_normal", 0.0, 1.0)
+        in_range(self.restitution_tangent, "", "restitution_tangent", 0.0, 1.0)
         if not self.ballistic_factor > 1.0:
             raise ValueError(f"ballistic_factor must be > 1 (in units of v_esc) or inf, got {self.ballistic_factor!r}")
         if int(self.check_interval) != self.check_interval or self.check_interval < 1:
@@ -203,7 +241,8 @@ class ReaccumulationResult:
     ``bodies``/``ids``: the bodies left at ``t_end`` (in REBOUND or ballistic); ``escaped``: a
     dict of arrays id, t, m, r, x (n, 3), v (n, 3) and distance (from the barycentre of the
     REBOUND bodies) of the bodies removed at the cut-off radius; ``merges``: arrays t, survivor, absorbed (ids) in the order they happened;
-    ``history``: arrays step, t, dt, n_rebound, n_ballistic, n_escaped, n_merges, wall.
+    ``history``: arrays step, t, dt, n_rebound, n_ballistic, n_escaped, n_merges, wall;
+    ``n_bounces``: bounces of the ``"merge_or_bounce"`` collision model.
     """
 
     bodies: Bodies
@@ -219,6 +258,7 @@ class ReaccumulationResult:
     cutoff_radius: float
     R_pb: float
     v_esc: float
+    n_bounces: int = 0
 
     @property
     def n_fragments(self) -> int:
@@ -253,7 +293,8 @@ class ReaccumulationResult:
             g.create_dataset(f"history/{name}", data=arr)
         g.attrs.update({"t_end": self.t_end, "steps": self.steps, "stop_reason": self.stop_reason,
                         "wall_time": self.wall_time, "settings": json.dumps(self.settings.to_dict()),
-                        "cutoff_radius": self.cutoff_radius, "R_pb": self.R_pb, "v_esc": self.v_esc})
+                        "cutoff_radius": self.cutoff_radius, "R_pb": self.R_pb, "v_esc": self.v_esc,
+                        "n_bounces": self.n_bounces})
 
     @classmethod
     def read(cls, group) -> "ReaccumulationResult":
@@ -264,7 +305,7 @@ class ReaccumulationResult:
                    {k: g["merges"][k][()] for k in g["merges"]}, float(a["t_end"]), int(a["steps"]),
                    str(a["stop_reason"]), float(a["wall_time"]), {k: g["history"][k][()] for k in g["history"]},
                    ReaccumulationSettings.from_dict(json.loads(a["settings"])), float(a["cutoff_radius"]),
-                   float(a["R_pb"]), float(a["v_esc"]))
+                   float(a["R_pb"]), float(a["v_esc"]), int(a.get("n_bounces", 0)))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -309,13 +350,14 @@ def _ballistic_kick(bx, bv, dt, c, rs, menc, ms, G):
 
 
 @njit(cache=True)
-def _first_contact(d0x, d0y, d0z, wx, wy, wz, rsum, dt):
-    """Earliest tau in [0, dt] with |d0 + w tau| <= rsum, or -1 (straight-line motion)."""
+def _first_contact(d0x, d0y, d0z, wx, wy, wz, rsum, dt, skip_receding):
+    """Earliest tau in [0, dt] with |d0 + w tau| <= rsum, or -1 (straight-line motion); with
+    ``skip_receding`` a pair overlapping at the start and receding does not count."""
     c = d0x * d0x + d0y * d0y + d0z * d0z - rsum * rsum
-    if c <= 0.0:
-        return 0.0
     a = wx * wx + wy * wy + wz * wz
     bq = d0x * wx + d0y * wy + d0z * wz
+    if c <= 0.0:
+        return -1.0 if skip_receding and bq >= 0.0 else 0.0
     if a <= 0.0 or bq >= 0.0:
         return -1.0
     disc = bq * bq - a * c
@@ -325,10 +367,11 @@ def _first_contact(d0x, d0y, d0z, wx, wy, wz, rsum, dt):
     return tau if tau <= dt else -1.0
 
 
-def _ballistic_contacts_impl(bx0, bx1, br, raw, dt):
+def _ballistic_contacts_impl(bx0, bx1, br, raw, dt, skip_receding):
     """For each ballistic body, its earliest contact during the step along straight segments
     (bx0 -> bx1) with a REBOUND body (raw particle rows, end-of-step state, moved back by v dt)
-    or with another ballistic body. Returns (kind 0/1 rebound/2 ballistic, index, tau)."""
+    or with another ballistic body (receding overlaps skipped if ``skip_receding``). Returns
+    (kind 0/1 rebound/2 ballistic, index, tau)."""
     nb = bx0.shape[0]
     n = raw.shape[0]
     kind = np.zeros(nb, np.int64)
@@ -352,7 +395,8 @@ def _ballistic_contacts_impl(bx0, bx1, br, raw, dt):
             if cx * cx + cy * cy + cz * cz > reach * reach:
                 continue
             tau = _first_contact(bx0[b, 0] - (raw[j, 0] - vx * dt), bx0[b, 1] - (raw[j, 1] - vy * dt),
-                                 bx0[b, 2] - (raw[j, 2] - vz * dt), ux - vx, uy - vy, uz - vz, br[b] + raw[j, 10], dt)
+                                 bx0[b, 2] - (raw[j, 2] - vz * dt), ux - vx, uy - vy, uz - vz, br[b] + raw[j, 10], dt,
+                                 skip_receding)
             if tau >= 0.0 and tau < when[b]:
                 when[b] = tau
                 kind[b] = 1
@@ -362,7 +406,7 @@ def _ballistic_contacts_impl(bx0, bx1, br, raw, dt):
                 continue
             tau = _first_contact(bx0[b, 0] - bx0[k, 0], bx0[b, 1] - bx0[k, 1], bx0[b, 2] - bx0[k, 2],
                                  ux - (bx1[k, 0] - bx0[k, 0]) / dt, uy - (bx1[k, 1] - bx0[k, 1]) / dt,
-                                 uz - (bx1[k, 2] - bx0[k, 2]) / dt, br[b] + br[k], dt)
+                                 uz - (bx1[k, 2] - bx0[k, 2]) / dt, br[b] + br[k], dt, skip_receding)
             if tau >= 0.0 and tau < when[b]:
                 when[b] = tau
                 kind[b] = 2
@@ -412,10 +456,10 @@ _ballistic_contacts_parallel = njit(cache=True, parallel=True)(_ballistic_contac
 _PARALLEL_PAIRS = 2_000_000
 
 
-def _ballistic_contacts(bx0, bx1, br, raw, dt):
+def _ballistic_contacts(bx0, bx1, br, raw, dt, skip_receding=False):
     n_pairs = bx0.shape[0] * (raw.shape[0] + bx0.shape[0])
     fn = _ballistic_contacts_parallel if n_pairs > _PARALLEL_PAIRS else _ballistic_contacts_serial
-    return fn(bx0, bx1, br, raw, dt)
+    return fn(bx0, bx1, br, raw, dt, skip_receding)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -443,6 +487,45 @@ def _merge_into(raw, s, m2, x2, v2, r2):
     raw[s, 10] = np.cbrt(raw[s, 10] ** 3 + r2 ** 3)
 
 
+def _encounter(m1, x1, v1, r1, L1, m2, x2, v2, r2, L2, dt, s):
+    """The ``"merge_or_bounce"`` outcome of a contact found during a step of ``dt`` (module
+    docstring), from end-of-step states (3-tuples; r true radii, L spin angular momenta).
+
+    The contact point is found by moving the pair back on straight lines to where the spheres
+    touch (at most dt). Returns ("pass", None) for a pair that does not approach there,
+    ("merge", L) with the merger's spin angular momentum about its centre of mass, or
+    ("bounce", (dv1, dv2)), the two velocity changes (momentum conserved)."""
+    d = [x1[k] - x2[k] for k in range(3)]
+    u = [v1[k] - v2[k] for k in range(3)]
+    rs = r1 + r2
+    d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    du = d[0] * u[0] + d[1] * u[1] + d[2] * u[2]
+    u2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    if u2 == 0.0 or (d2 < rs * rs and du >= 0.0):
+        return "pass", None  # at rest, or an overlapping pair that recedes
+    tau = (du + math.sqrt(max(du * du - u2 * (d2 - rs * rs), 0.0))) / u2
+    tau = min(max(tau, 0.0), dt)
+    c = [d[k] - u[k] * tau for k in range(3)]
+    cn = math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2])
+    n = [c[k] / cn for k in range(3)] if cn > 0.0 else [d[k] / math.sqrt(d2) for k in range(3)]
+    un = u[0] * n[0] + u[1] * n[1] + u[2] * n[2]
+    if un >= 0.0:
+        return "pass", None
+    M = m1 + m2
+    mu = m1 * m2 / M
+    L = [L1[0] + L2[0] + mu * (d[1] * u[2] - d[2] * u[1]),
+         L1[1] + L2[1] + mu * (d[2] * u[0] - d[0] * u[2]),
+         L1[2] + L2[2] + mu * (d[0] * u[1] - d[1] * u[0])]
+    R = (r1 ** 3 + r2 ** 3) ** (1.0 / 3.0)
+    omega2 = (L[0] * L[0] + L[1] * L[1] + L[2] * L[2]) / (0.4 * M * R * R) ** 2
+    if u2 * s.merge_limit < 2.0 * s.G * M / rs and omega2 * s.rotation_limit <= s.G * M / R ** 3:
+        return "merge", L
+    # u' = e_t u_t - e_n u_n in the pair's centre-of-mass frame
+    du_ = [(s.restitution_tangent - 1.0) * (u[k] - un * n[k]) - (s.restitution_normal + 1.0) * un * n[k]
+           for k in range(3)]
+    return "bounce", ([m2 / M * du_[k] for k in range(3)], [-m1 / M * du_[k] for k in range(3)])
+
+
 def _pair_key(a, b):
     """One integer per unordered pair of body ids (ids < 2^31)."""
     a = np.asarray(a, np.int64)
@@ -451,11 +534,12 @@ def _pair_key(a, b):
 
 
 @njit(cache=True)
-def _exempt_pass(ia, ib, x, v, m, rt, G, separating_only, horizon, rc):
+def _exempt_pass(ia, ib, x, v, m, rt, G, rule, horizon, rc):
     """For exempt pairs (ia[k], ib[k]) (indices): whether each stays exempt (not yet parted:
-    closer than two radius sums, or approaching), and for those the rule lets pass (unbound;
-    and separating if ``separating_only``) the collision radii ``rc`` cut so that the pair
-    stays apart on straight lines during ``horizon`` seconds (module docstring)."""
+    closer than two radius sums, or approaching), and for those the rule lets pass (rule 2,
+    "mutual": unbound; 1, "bound": unbound and separating; 3, "approaching": separating) the
+    collision radii ``rc`` cut so that the pair stays apart on straight lines during
+    ``horizon`` seconds (module docstring)."""
     n = ia.shape[0]
     keep = np.empty(n, np.bool_)
     for k in range(n):
@@ -474,8 +558,9 @@ def _exempt_pass(ia, ib, x, v, m, rt, G, separating_only, horizon, rc):
         if not keep[k]:
             continue
         u2 = ux * ux + uy * uy + uz * uz
-        if u2 * math.sqrt(d2) <= 2.0 * G * (m[i] + m[j]) or (separating_only and du <= 0.0):
-            continue  # bound (or, for rule "bound", approaching): it merges if it touches
+        bound = rule != 3 and u2 * math.sqrt(d2) <= 2.0 * G * (m[i] + m[j])
+        if bound or (rule != 2 and du <= 0.0):
+            continue  # the rule merges it if it touches
         tau = min(max(-du / max(u2, 1e-300), 0.0), horizon)
         cx = dx + ux * tau
         cy = dy + uy * tau
@@ -510,6 +595,8 @@ class Reaccumulation:
         self._setup(settings, float(np.cbrt(np.sum(bodies.r ** 3))), bodies.total_mass, checkpoint, progress)
         self.true_r = np.full(int(ids.max()) + 1, np.nan)
         self.true_r[ids] = bodies.r
+        if self._bounce:
+            self.spin = np.zeros((self.true_r.size, 3))
         self._pending = (bodies, ids, None)
 
     def _setup(self, settings, R_pb, total_mass, checkpoint, progress):
@@ -540,6 +627,9 @@ class Reaccumulation:
         self._lineage = {}  # survivor id -> ids it absorbed since the last _shrink (with itself)
         self._merges_seen = 0
         self._rule = settings.contact_rule
+        self._bounce = settings.collision_model == "merge_or_bounce"
+        self.spin = None  # spin angular momentum per body id ("merge_or_bounce" only)
+        self.n_bounces = 0
         self._wall0 = time.perf_counter()
 
     # -- set-up --------------------------------------------------------------------------------
@@ -630,7 +720,7 @@ class Reaccumulation:
             ia, ib = index[a], index[b]
             ok = (ia >= 0) & (ib >= 0) & (a != b)
             keep = np.zeros(a.size, np.bool_)
-            keep[ok] = _exempt_pass(ia[ok], ib[ok], x, v, m, rt, self.settings.G, self._rule == "bound",
+            keep[ok] = _exempt_pass(ia[ok], ib[ok], x, v, m, rt, self.settings.G, _RULE_CODE[self._rule],
                                     self.settings.step_at(self.t), rc)
             a, b, key = a[keep], b[keep], key[keep]
         self._exempt, self._exempt_key = (a, b), key
@@ -661,14 +751,32 @@ class Reaccumulation:
             it = raw.item
             dx, dy, dz = it(i, 0) - it(j, 0), it(i, 1) - it(j, 1), it(i, 2) - it(j, 2)
             ux, uy, uz = it(i, 3) - it(j, 3), it(i, 4) - it(j, 4), it(i, 5) - it(j, 5)
-            unbound = ((ux * ux + uy * uy + uz * uz) * math.sqrt(dx * dx + dy * dy + dz * dz)
-                       > 2.0 * self.settings.G * (it(i, 9) + it(j, 9)))
+            unbound = self._rule == "approaching" or (
+                (ux * ux + uy * uy + uz * uz) * math.sqrt(dx * dx + dy * dy + dz * dz)
+                > 2.0 * self.settings.G * (it(i, 9) + it(j, 9)))
             if unbound and (self._rule == "mutual" or dx * ux + dy * uy + dz * uz > 0.0):
                 return 0  # an exempt pair passing through itself
+            spin = self._merged_spin(i, j, ui, uj) if self._bounce else None
+        elif self._bounce:
+            it = raw.item
+            outcome, value = _encounter(
+                it(i, 9), (it(i, 0), it(i, 1), it(i, 2)), (it(i, 3), it(i, 4), it(i, 5)), tr[ui], self.spin[ui],
+                it(j, 9), (it(j, 0), it(j, 1), it(j, 2)), (it(j, 3), it(j, 4), it(j, 5)), tr[uj], self.spin[uj],
+                sim_pointer.contents.dt, self.settings)
+            if outcome == "pass":
+                return 0
+            if outcome == "bounce":
+                raw[i, 3:6] += value[0]
+                raw[j, 3:6] += value[1]
+                self.n_bounces += 1
+                return 0
+            spin = value
         if raw[i, 9] > raw[j, 9] or (raw[i, 9] == raw[j, 9] and i < j):
             s, a, us, ua = i, j, ui, uj
         else:
             s, a, us, ua = j, i, uj, ui
+        if self._bounce:
+            self.spin[us] = spin
         self._log_merge(sim_pointer.contents.t, us, ua)
         if self._exempt_key.size:  # the survivor inherits the absorbed body's exemptions at once
             self._lineage[us] = self._lineage.get(us, [us]) + self._lineage.pop(ua, [ua])
@@ -676,6 +784,14 @@ class Reaccumulation:
         _merge_into(raw, s, raw[a, 9], raw[a, 0:3].copy(), raw[a, 3:6].copy(), raw[a, 10])
         raw[s, 10] = tr[us]  # a merged body collides with its true radius
         return 2 if a == j else 1
+
+    def _merged_spin(self, i, j, ui, uj):
+        """Spin angular momentum of the merger of REBOUND rows i, j (ids ui, uj): their spins
+        plus their orbital angular momentum about the pair's centre of mass."""
+        raw = self._raw
+        mi, mj = raw[i, 9], raw[j, 9]
+        return (self.spin[ui] + self.spin[uj]
+                + mi * mj / (mi + mj) * np.cross(raw[i, 0:3] - raw[j, 0:3], raw[i, 3:6] - raw[j, 3:6]))
 
     def _log_merge(self, t, survivor, absorbed):
         self.merges["t"].append(t)
@@ -794,7 +910,7 @@ class Reaccumulation:
         _ballistic_kick(b["x"], b["v"], 0.5 * dt, c, rs, menc, ms, self.settings.G)
         b["x"] += b["v"] * dt
         _ballistic_kick(b["x"], b["v"], 0.5 * dt, c, rs, menc, ms, self.settings.G)
-        kind, index, when = _ballistic_contacts(x0, b["x"], b["r"], self._raw, dt)
+        kind, index, when = _ballistic_contacts(x0, b["x"], b["r"], self._raw, dt, self._bounce)
         hit = np.flatnonzero(kind > 0)
         if hit.size == 0:
             return
@@ -803,6 +919,9 @@ class Reaccumulation:
             if gone[k]:
                 continue
             q = int(index[k])
+            if self._bounce and not (kind[k] == 2 and gone[q]):
+                if not self._ballistic_encounter(k, q, kind[k] == 1, dt):
+                    continue
             if kind[k] == 1:
                 uq = _uid(self._raw, q)
                 self._log_merge(self.t, uq, int(b["id"][k]))
@@ -823,6 +942,29 @@ class Reaccumulation:
             gone[a] = True
         for key in b:
             b[key] = b[key][~gone]
+
+    def _ballistic_encounter(self, k, q, with_rebound, dt):
+        """``"merge_or_bounce"`` for ballistic body k and REBOUND row q (``with_rebound``) or
+        ballistic body q: apply a bounce and return False, or set the merger's spin (on the
+        survivor's id) and return True."""
+        b, raw = self.ballistic, self._raw
+        uk = int(b["id"][k])
+        if with_rebound:
+            uq, mq, xq, vq = _uid(raw, q), raw[q, 9], raw[q, 0:3], raw[q, 3:6]
+        else:
+            uq, mq, xq, vq = int(b["id"][q]), b["m"][q], b["x"][q], b["v"][q]
+        outcome, value = _encounter(b["m"][k], tuple(b["x"][k]), tuple(b["v"][k]), self.true_r[uk], self.spin[uk],
+                                    mq, tuple(xq), tuple(vq), self.true_r[uq], self.spin[uq], dt, self.settings)
+        if outcome == "pass":
+            return False
+        if outcome == "bounce":
+            b["v"][k] += value[0]
+            vq += value[1]  # a view into raw or the ballistic arrays
+            self.n_bounces += 1
+            return False
+        survivor = uq if with_rebound or b["m"][q] > b["m"][k] or (b["m"][q] == b["m"][k] and q < k) else uk
+        self.spin[survivor] = value
+        return True
 
     # -- checkpoints ---------------------------------------------------------------------------
     def _state_arrays(self):
@@ -849,10 +991,13 @@ class Reaccumulation:
                             "checked_step": self.checked_step, "merges_seen": self._merges_seen,
                             "wall": self.wall_before + (time.perf_counter() - self._wall0),
                             "root_size": self.root_size, "settings": json.dumps(self.settings.to_dict()),
-                            "R_pb": self.R_pb, "total_mass": m.sum() + self.ballistic["m"].sum() + esc["m"].sum()})
+                            "R_pb": self.R_pb, "total_mass": m.sum() + self.ballistic["m"].sum() + esc["m"].sum(),
+                            "n_bounces": self.n_bounces})
             for k, a in (("id", ids), ("x", x), ("v", v), ("m", m), ("r", self._raw[:, 10].copy())):
                 f.create_dataset(f"rebound/{k}", data=a)  # r: collision radii
             f.create_dataset("true_r", data=self.true_r)
+            if self.spin is not None:
+                f.create_dataset("spin", data=self.spin)
             f.create_dataset("exempt/a", data=self._exempt[0])
             f.create_dataset("exempt/b", data=self._exempt[1])
             for k, a in self.ballistic.items():
@@ -892,6 +1037,9 @@ class Reaccumulation:
         run._merges_seen = int(a["merges_seen"])
         with h5py.File(checkpoint, "r") as f:
             run.true_r = f["true_r"][()]
+            if run._bounce:
+                run.spin = f["spin"][()]
+            run.n_bounces = int(a.get("n_bounces", 0))
             run._exempt = (f["exempt/a"][()].astype(np.int64), f["exempt/b"][()].astype(np.int64))
         run._exempt_key = _pair_key(*run._exempt)
         run.ballistic = groups["ballistic"]
@@ -992,7 +1140,7 @@ class Reaccumulation:
                         np.concatenate([r, b["r"]]))
         return ReaccumulationResult(bodies, np.concatenate([ids, b["id"]]).astype(np.int64), esc, mer, self.t,
                                     self.step, reason, self.wall_before + time.perf_counter() - self._wall0, hist,
-                                    self.settings, self.cutoff, self.R_pb, self.v_esc)
+                                    self.settings, self.cutoff, self.R_pb, self.v_esc, self.n_bounces)
 
 
 def reaccumulate(bodies: Bodies, settings: ReaccumulationSettings = ReaccumulationSettings(), *,
