@@ -6,8 +6,15 @@
     PYTHONPATH=src python benchmarks/bench_nbody.py shortcuts    # each cheaper setting vs the full one
     PYTHONPATH=src python benchmarks/bench_nbody.py ensemble     # full vs fast over many collision-order seeds
     PYTHONPATH=src python benchmarks/bench_nbody.py whole        # whole reaccumulation of 1e4 and 1e5 scenes
+    PYTHONPATH=src python benchmarks/bench_nbody.py knife [--plot knife.png]
+                                                                 # a clump near zero energy: outcome vs dt, theta
     PYTHONPATH=src python benchmarks/bench_nbody.py real --state impact.h5 [--previous t_3s.h5]
                                                                  # real SPH output: fast vs paper preset
+
+``knife`` runs clumps of equal spheres (:func:`sph.synthetic.virial_clump`) from bound (T/|W| =
+0.5) through the knife edge (T/|W| = 1, zero energy) to unbound, for each time step and tree
+opening angle and two clump seeds, and reports the largest body's mass fraction: how much of an
+outcome near the edge belongs to the numerics and how much to the initial draw.
 
 Scenes are synthetic post-impact states of the velocity-field model of :mod:`sph.synthetic`
 (cratering, catastrophic, supercatastrophic; D_pb = 10 km), not SPH output, except for
@@ -298,6 +305,61 @@ def bench_whole(args, done):
     return out
 
 
+def bench_knife(args, done):
+    """Largest-body fraction of virial clumps against dt and the opening angle (module docstring)."""
+    out = dict(done)
+    ratios, dts, thetas, seeds = (0.5, 0.9, 1.0, 1.1), (5.0, 10.0, 20.0, 40.0), (0.3, 0.5, 1.0), (1, 2)
+    duration = 2e5
+    from sph.synthetic import virial_clump
+
+    for f in ratios:
+        for seed in seeds:
+            b = virial_clump(args.clump_n, f, seed=seed)
+            for dt in dts:
+                for th in thetas:
+                    key = f"{f}|{seed}|{dt}|{th}"
+                    if key not in out:
+                        s = ReaccumulationSettings(dt=dt, n_steps=int(round(duration / dt)), opening_angle=th,
+                                                   cutoff_radius=4e4)
+                        t0 = time.perf_counter()
+                        r = Reaccumulation(b, s).run()
+                        _, bodies, _ = r.fragments()
+                        out[key] = dict(largest=float(bodies.m.max() / b.total_mass), n=len(bodies),
+                                        wall=time.perf_counter() - t0, steps=r.steps,
+                                        steps_per_s=r.steps / max(time.perf_counter() - t0, 1e-9))
+                        _save(args.out, out)
+                    e = out[key]
+                    print(f"T/|W| = {f:3.1f} seed {seed} dt = {dt:5.1f} s theta = {th:3.1f}: largest "
+                          f"{e['largest']:.3f} of the mass, {e['n']:4d} bodies, {e['wall']:6.1f} s wall", flush=True)
+    print(f"{'T/|W|':>6s} {'seed':>4s} {'largest: min-max over dt, theta':>34s} {'spread':>7s}")
+    for f in ratios:
+        for seed in seeds:
+            vals = [out[f"{f}|{seed}|{dt}|{th}"]["largest"] for dt in dts for th in thetas]
+            print(f"{f:6.1f} {seed:4d} {min(vals):16.3f} - {max(vals):.3f} {max(vals) - min(vals):16.3f}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(1, len(ratios), figsize=(3.2 * len(ratios), 3.2), sharey=True)
+        for ax, f in zip(axes, ratios):
+            for th, colour in zip(thetas, ("C0", "C1", "C2")):
+                for seed, style in zip(seeds, ("-o", "--s")):
+                    ax.plot(dts, [out[f"{f}|{seed}|{dt}|{th}"]["largest"] for dt in dts], style, color=colour,
+                            ms=4, label=f"theta = {th}, clump {seed}")
+            ax.set_xscale("log")
+            ax.set_xlabel("N-body time step dt [s]")
+            ax.set_title(f"T/|W| = {f}")
+        axes[0].set_ylabel("largest body / clump mass")
+        axes[0].legend(fontsize=6)
+        fig.suptitle(f"A clump of {args.clump_n} spheres near zero energy: outcome against dt and theta", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(args.plot, dpi=130)
+        print(f"figure: {args.plot}")
+    return out
+
+
 def bench_real(args, done):
     """Hand-off, reaccumulation and catalog of a real SPH state, fast preset against the paper's."""
     import tomllib
@@ -353,7 +415,8 @@ def _save(path, data):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("command", choices=("contact", "steps", "history", "shortcuts", "ensemble", "whole", "real"))
+    p.add_argument("command", choices=("contact", "steps", "history", "shortcuts", "ensemble", "whole", "real",
+                                        "knife"))
     p.add_argument("--n", type=int, default=10_000, help="SPH particles of the scenes (history, shortcuts)")
     p.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000], help="scene sizes (whole)")
     p.add_argument("--full-max", type=int, default=10_000, help="largest scene also run with the full setting (whole)")
@@ -367,15 +430,17 @@ def main(argv=None):
     p.add_argument("--real-seeds", type=int, nargs="+", default=[1], help="collision-order seeds (real)")
     p.add_argument("--workdir", default="/tmp/bench_nbody_real", help="run directories (real)")
     p.add_argument("--progress", action="store_true")
+    p.add_argument("--clump-n", type=int, default=150, help="spheres per clump (knife)")
+    p.add_argument("--plot", help="figure of the outcomes (knife)")
     args = p.parse_args(argv)
     args.out = Path(args.out or f"/tmp/bench_nbody_{args.command}.json")
-    resumable = ("shortcuts", "ensemble", "whole", "real")
+    resumable = ("shortcuts", "ensemble", "whole", "real", "knife")
     done = json.loads(args.out.read_text()) if args.out.exists() and args.command in resumable else {}
     print(f"# bench_nbody {args.command}  ({time.strftime('%Y-%m-%d %H:%M')}, {'real SPH state' if args.command == 'real' else 'synthetic scenes'})")
     fn = {"contact": bench_contact, "steps": bench_steps, "history": bench_history}.get(args.command)
     if fn is None:
         fn = {"shortcuts": bench_shortcuts, "ensemble": bench_ensemble, "whole": bench_whole,
-              "real": bench_real}[args.command]
+              "real": bench_real, "knife": bench_knife}[args.command]
         result = fn(args, done)
     else:
         result = fn(args)

@@ -153,3 +153,33 @@ def synthetic_breakup(n: int, scene: str = "catastrophic", *, D_pb: float = 10e3
     state.v[:] -= state.momentum() / state.total_mass()
     state.x[:] -= state.centre_of_mass()
     return state
+
+
+def virial_clump(n: int, kinetic_ratio: float, *, radius: float = 2e3, sphere_radius: float = 60.0,
+                 density: float = 2700.0, seed: int = 0, G: float = G_SI):
+    """A clump of ``n`` equal, non-overlapping spheres (``sphere_radius`` [m]) spread uniformly in
+    a ball of ``radius`` [m], at rest on average, with random isotropic velocities scaled so that
+    their kinetic energy is ``kinetic_ratio`` times the magnitude of the clump's gravitational
+    energy W = -sum G m_i m_j / r_ij (0.5: virial equilibrium; 1: zero total energy, the knife
+    edge between reaccumulation and dispersal). Returns :class:`sph.handoff.Bodies`."""
+    from sph.handoff import Bodies
+
+    if int(n) < 2:
+        raise ValueError(f"n must be >= 2, got {n}")
+    if not kinetic_ratio >= 0.0:
+        raise ValueError(f"kinetic_ratio must be >= 0, got {kinetic_ratio}")
+    rng = np.random.default_rng(seed)
+    x = np.empty((0, 3))
+    while x.shape[0] < n:  # rejection: uniform in the ball, no two spheres overlapping
+        c = rng.uniform(-radius, radius, size=3)
+        if c @ c <= radius * radius and (x.shape[0] == 0 or np.min(np.sum((x - c) ** 2, axis=1)) > (2.2 * sphere_radius) ** 2):
+            x = np.vstack([x, c])
+    m = np.full(n, density * 4.0 / 3.0 * math.pi * sphere_radius ** 3)
+    v = rng.normal(size=(n, 3))
+    v -= v.mean(axis=0)
+    x -= x.mean(axis=0)
+    iu = np.triu_indices(n, 1)
+    W = -np.sum(G * m[iu[0]] * m[iu[1]] / np.linalg.norm(x[iu[0]] - x[iu[1]], axis=1))
+    T = 0.5 * np.sum(m * np.einsum("ij,ij->i", v, v))
+    v *= math.sqrt(kinetic_ratio * abs(W) / T)
+    return Bodies(x, v, m, np.full(n, sphere_radius))
