@@ -341,6 +341,7 @@ def bench_knife(args, done):
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        import matplotlib.ticker
 
         fig, axes = plt.subplots(1, len(ratios), figsize=(3.2 * len(ratios), 3.2), sharey=True)
         for ax, f in zip(axes, ratios):
@@ -349,6 +350,9 @@ def bench_knife(args, done):
                     ax.plot(dts, [out[f"{f}|{seed}|{dt}|{th}"]["largest"] for dt in dts], style, color=colour,
                             ms=4, label=f"theta = {th}, clump {seed}")
             ax.set_xscale("log")
+            ax.set_xticks(dts)
+            ax.set_xticklabels([f"{d:g}" for d in dts])
+            ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
             ax.set_xlabel("N-body time step dt [s]")
             ax.set_title(f"T/|W| = {f}")
         axes[0].set_ylabel("largest body / clump mass")
