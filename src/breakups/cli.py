@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "fits.cli",
     "sph.cli",
     "sph.impact_cli",
+    "sph.sweep_cli",
     "collisional.cli",
     "collisional.invert_cli",
 )

@@ -17,6 +17,8 @@ import argparse
 #: 1e4: the default scene then forms multi-particle fragments with a fitted
 #: q (N = 1000 gives M_lr/M_pb = 0.77, 317 single-particle bodies; docs/fragments.md).
 DEFAULT_N = 10_000
+#: the reaccumulation presets (module docstring)
+PRESETS = ("fast", "paper")
 
 
 def register(subparsers) -> None:
@@ -37,7 +39,7 @@ def register(subparsers) -> None:
     sc.add_argument("--seed", type=int, default=0, help="seed of the flaw distribution (default 0)")
     sc.add_argument("--t-handoff", type=float, default=10.0, metavar="S", help="hand-off time [s] (default 10)")
     nb = p.add_argument_group("reaccumulation (--preset is ignored with --config; --dt, --n-steps are not)")
-    nb.add_argument("--preset", choices=("fast", "paper"), default="fast",
+    nb.add_argument("--preset", choices=PRESETS, default="fast",
                     help="paper: dt 5 s x 50,000 steps, no shortcut; fast (default): validated shortcuts")
     nb.add_argument("--contact-rule", choices=("bound", "overlap", "mutual", "approaching"),
                     help="which touching spheres merge, at the hand-off and in the N-body phase "
@@ -58,34 +60,54 @@ def register(subparsers) -> None:
 
 def build_config(args):
     """The :class:`sph.pipeline.ImpactConfig` the arguments describe."""
-    import dataclasses
-
-    from sph.pipeline import ImpactConfig, fast_reaccumulation, paper_reaccumulation
+    from sph.pipeline import ImpactConfig
 
     if args.config:
         cfg = ImpactConfig.from_toml(args.config)
     else:
-        frag = None
+        scene = None
         if not args.from_state:
-            from sph.config import FragmentationConfig, Scene
+            from sph.config import Scene
 
             proj = {"d_proj": args.d_proj * 1e3} if args.d_proj is not None else (
                 {"q_ratio": args.q_ratio} if args.q_ratio is not None else {"q_eff_ratio": args.q_eff_ratio or 1.0})
             scene = Scene(D_pb=args.d_pb * 1e3, v_imp=args.v_imp * 1e3, phi=args.phi, n_target=args.n_target, **proj)
-            frag = FragmentationConfig(scene=scene, t_handoff=args.t_handoff, seed=args.seed,
-                                       output_times=(0.8 * args.t_handoff,))
-        re = fast_reaccumulation() if args.preset == "fast" else paper_reaccumulation()
-        cfg = ImpactConfig(fragmentation=frag, reaccumulation=re)
+        cfg = scene_config(scene, t_handoff=args.t_handoff, seed=args.seed, preset=args.preset)
+    return override(cfg, dt=args.dt, n_steps=args.n_steps, contact_rule=args.contact_rule,
+                    collision_model=args.collision_model)
+
+
+def scene_config(scene, *, t_handoff: float = 10.0, seed: int = 0, preset: str = "fast"):
+    """The :class:`sph.pipeline.ImpactConfig` of ``breakups impact`` for a :class:`sph.config.Scene`
+    (None: a run from a given state): a snapshot at 0.8 t_handoff, the reaccumulation ``preset``."""
+    from sph.pipeline import ImpactConfig, fast_reaccumulation, paper_reaccumulation
+
+    if preset not in PRESETS:
+        raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+    frag = None
+    if scene is not None:
+        from sph.config import FragmentationConfig
+
+        frag = FragmentationConfig(scene=scene, t_handoff=t_handoff, seed=seed, output_times=(0.8 * t_handoff,))
+    re = fast_reaccumulation() if preset == "fast" else paper_reaccumulation()
+    return ImpactConfig(fragmentation=frag, reaccumulation=re)
+
+
+def override(cfg, *, dt=None, n_steps=None, contact_rule=None, collision_model=None):
+    """``cfg`` with the N-body step, step count, contact rule (of both stages) and collision model
+    replaced where given."""
+    import dataclasses
+
     changes, outer = {}, {}
-    if args.dt is not None:
-        changes["dt"] = args.dt
-    if args.n_steps is not None:
-        changes["n_steps"] = args.n_steps
-    if args.collision_model is not None:
-        changes["collision_model"] = args.collision_model
-    if args.contact_rule is not None:  # both stages at once: ImpactConfig checks that they agree
-        changes["contact_rule"] = args.contact_rule
-        outer["handoff"] = dataclasses.replace(cfg.handoff, contact_rule=args.contact_rule)
+    if dt is not None:
+        changes["dt"] = dt
+    if n_steps is not None:
+        changes["n_steps"] = n_steps
+    if collision_model is not None:
+        changes["collision_model"] = collision_model
+    if contact_rule is not None:  # both stages at once: ImpactConfig checks that they agree
+        changes["contact_rule"] = contact_rule
+        outer["handoff"] = dataclasses.replace(cfg.handoff, contact_rule=contact_rule)
     if changes:
         outer["reaccumulation"] = dataclasses.replace(cfg.reaccumulation, **changes)
     return dataclasses.replace(cfg, **outer) if outer else cfg
