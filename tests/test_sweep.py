@@ -41,23 +41,26 @@ def info(out, name) -> dict:
     return json.loads((out / "runs" / name / "sweep.json").read_text())
 
 
+def starts(out, name) -> int:
+    """How often the run's stages were started (its log.txt is appended to by every attempt)."""
+    return (out / "runs" / name / "log.txt").read_text().count("[1/4] fragment")
+
+
 def kill_mid_run(out, kill, timeout=300.0):
-    """Once one run is done and another is running, ``kill(pid)`` the worker running it.
+    """Once summary.csv shows a run done (it is rewritten after every run) and another run is
+    running, ``kill(pid)`` the worker running it.
     Returns (tokens of the runs done before the kill, name of the killed run, its pid)."""
     deadline = time.time() + timeout
     while time.time() < deadline:
-        states = {}
-        for p in (out / "runs").glob("*/sweep.json"):
-            try:
-                states[p.parent.name] = json.loads(p.read_text())
-            except ValueError:  # pragma: no cover (written atomically)
-                continue
-        done = {n: s["token"] for n, s in states.items() if s["status"] == "done"}
-        running = [(n, s["pid"]) for n, s in states.items() if s["status"] == "running"]
-        if done and running:
-            name, pid = running[0]
-            kill(pid)
-            return done, name, pid
+        if (out / "summary.csv").exists():
+            s = read_summary(out / "summary.csv")
+            done = {n: info(out, n)["token"] for n in s["name"][s["status"] == "done"]}
+            running = [(p.parent.name, st["pid"]) for p in (out / "runs").glob("*/sweep.json")
+                       if (st := json.loads(p.read_text()))["status"] == "running"]
+            if done and running:
+                name, pid = running[0]
+                kill(pid)
+                return done, name, pid
         time.sleep(0.02)
     raise AssertionError("no moment with one run done and another running")
 
@@ -153,13 +156,15 @@ def test_local_pool_records_a_failing_run_and_survives_a_killed_worker(local_swe
     assert np.isnan(s["m_lr"][2]) and s["n_fragments"][2] == 0
     assert np.allclose(s["d_proj"], [2000, 2000, 1500, 1500]) and np.allclose(s["phi"], [30, 45, 30, 45])
     for n in np.array(NAMES)[ok]:
-        assert (out / "runs" / n / "catalog.h5").is_file() and info(out, n)["threads"] == 1
+        assert (out / "runs" / n / "catalog.h5").is_file()
+        assert info(out, n)["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)  # 2 workers share the cores
     # the killed worker: runs done before it are untouched, its run was finished by another process
     done_before, killed, pid = box["kill"]
     for n, token in done_before.items():
         assert info(out, n)["token"] == token
     if killed != NAMES[2]:
         assert info(out, killed)["status"] == "done" and info(out, killed)["pid"] != pid
+        assert starts(out, killed) == 2  # interrupted, then run to the end in a new pool
     header = (out / "summary.csv").read_text().splitlines()
     assert header[0].startswith("# asteroid-breakups ") and "seed 1" in header[0]
     assert header[2].split(",") == [f"{k} [{u}]" if u else k for k, u in COLUMNS.items()]
@@ -173,13 +178,23 @@ def test_second_invocation_does_no_work(local_sweep, monkeypatch, capsys):
     # without --resume an output directory with runs is refused
     assert main(["sweep", str(grid_path), "-o", str(out), "--no-progress"]) == 2
     assert "--resume" in capsys.readouterr().err
-    # the failed run is retried once its directory is cleared ...
+    # the failed run is retried once its directory is cleared; a run interrupted before its
+    # catalog continues from its stage products ...
     for p in (out / "runs" / NAMES[2]).iterdir():
         p.unlink()
-    stamps = {n: (out / "runs" / n / "catalog.h5").stat().st_mtime_ns for n in NAMES if n != NAMES[2]}
+    cut = out / "runs" / NAMES[3]
+    n_before = read_summary(out / "summary.csv")["n_fragments"][3]
+    status = json.loads((cut / "run.json").read_text())
+    status["stages"]["catalog"] = False
+    (cut / "run.json").write_text(json.dumps(status))
+    (cut / "catalog.h5").unlink()
+    stamps = {n: (out / "runs" / n / "catalog.h5").stat().st_mtime_ns for n in NAMES[:2]}
     res = sweep(grid_path, out, workers=2, resume=True, progress=False)
-    assert res.skipped == 3 and res.count("done") == 4
+    assert res.skipped == 2 and res.count("done") == 4
     assert {n: (out / "runs" / n / "catalog.h5").stat().st_mtime_ns for n in stamps} == stamps
+    log = (cut / "log.txt").read_text()
+    assert all(f"[{k}/4] {stage}: reusing" in log for k, stage in ((1, "fragment"), (2, "hand-off"), (3, "reaccumulate")))
+    assert res.rows[3]["n_fragments"] == n_before  # the same catalog again
     # ... and then nothing is left to do: no engine is even started
     before = (out / "summary.csv").read_text()
 
@@ -243,7 +258,7 @@ def test_dask_worker_killed_mid_sweep(cluster, tmp_path):
     for n, token in done_before.items():  # no finished run lost or run again
         assert info(out, n)["token"] == token
     survivor = info(out, killed)["pid"]
-    assert survivor != pid and info(out, killed)["token"] != done_before.get(killed)
+    assert survivor != pid and starts(out, killed) == 2  # rescheduled on the survivor
     assert len(client.scheduler_info()["workers"]) == 1
     after = [n for n in NAMES if n not in done_before]
     assert all(info(out, n)["pid"] == survivor for n in after)

@@ -105,7 +105,10 @@ class SweepGrid:
             object.__setattr__(self, key, _values(positive(getattr(self, key), unit, key), key))
         object.__setattr__(self, "phi", _values(in_range(self.phi, "deg", "phi", 0.0, 90.0, include_high=False),
                                                 "phi"))
-        object.__setattr__(self, "_runs", tuple(self._expand()))
+        runs = tuple(self._expand())
+        if len({r.name for r in runs}) != len(runs):
+            raise ValueError("grid: values closer than 6 significant digits give runs of one name")
+        object.__setattr__(self, "_runs", runs)
 
     @property
     def projectile(self) -> str:
@@ -248,7 +251,7 @@ def run_task(task: dict) -> dict:
     d = Path(task["directory"])
     d.mkdir(parents=True, exist_ok=True)
     info = {"name": task["name"], "token": task["token"], "status": "running", "host": os.uname().nodename,
-            "pid": os.getpid(), "threads": task["threads"], "code_version": breakups.__version__,
+            "pid": os.getpid(), "code_version": breakups.__version__,
             "started": datetime.datetime.now(datetime.timezone.utc).isoformat()}
     _write_json(d / "sweep.json", info)
     _limit_threads(task["threads"])
@@ -258,6 +261,7 @@ def run_task(task: dict) -> dict:
         from sph.pipeline import ImpactConfig, run_impact
 
         numba.set_num_threads(min(task["threads"], numba.config.NUMBA_NUM_THREADS))
+        info["threads"] = numba.get_num_threads()
         with open(d / "log.txt", "a") as log, warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             run = run_impact(ImpactConfig.from_toml(task["config"]), d, resume=True, progress=False,

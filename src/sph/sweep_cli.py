@@ -43,12 +43,7 @@ def run(args) -> int:
 
     if args.grid is None and not args.paper_grid:
         raise ValueError("give a grid file or --paper-grid")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    if args.grid is not None:
-        grid = SweepGrid.from_toml(args.grid, paper_grid=args.paper_grid)
-    else:
-        grid = SweepGrid.paper()
+    grid = SweepGrid.from_toml(args.grid, paper_grid=args.paper_grid) if args.grid else SweepGrid.paper()
     result = sweep(grid, args.out, workers=args.workers, scheduler=args.scheduler, resume=args.resume,
                    progress=not args.no_progress)
     failed = [r for r in result.rows if r["status"] != "done"]
