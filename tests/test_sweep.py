@@ -88,7 +88,7 @@ def test_grid_file_and_its_errors(tmp_path):
     paper = SweepGrid.paper(n_target=1000).runs()
     assert len(paper) == 125 and len({r.name for r in paper}) == 125
     d = sorted({r.scene["d_proj"] for r in paper})
-    assert d[0] == 293.0 and d[-1] == 1848.0 and np.allclose(np.diff(np.log(d)), np.log(1848 / 293) / 4, rtol=1e-3)
+    assert d == [293.0, 464.0, 736.0, 1166.0, 1848.0]  # five logarithmic steps, as in Section 3
     assert sorted({r.scene["v_imp"] for r in paper}) == [3e3, 4e3, 5e3, 6e3, 7e3]
 
     def err(text, match, **kw):

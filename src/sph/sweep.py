@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from breakups.atomic import atomic_path
+from fits.cli import PAPER_D_PROJ, PAPER_PHI, PAPER_V_IMP  # the grid of Section 3 [m, m/s, deg]
 from fits.units import in_range, positive
 
 PROJECTILE_KEYS = ("d_proj", "q_ratio", "q_eff_ratio")
@@ -45,11 +46,6 @@ PROJECTILE_KEYS = ("d_proj", "q_ratio", "q_eff_ratio")
 COLUMNS = {"name": "", "d_pb": "m", "d_proj": "m", "v_imp": "m/s", "phi": "deg", "q_ratio": "Q/Q*_D",
            "q_eff_ratio": "Q_eff/Q*_D", "m_lr": "M_lr/M_pb", "m_lf": "M_lf/M_pb", "q": "", "n_fragments": "",
            "status": "", "wall_s": "s", "diagnosis": ""}
-#: the paper's grid (Section 3): five projectiles from 0.293 to 1.848 km in logarithmic steps [m],
-#: speeds [m/s] and angles [deg]
-PAPER_D_PROJ = tuple(float(d) for d in np.round(np.geomspace(293.0, 1848.0, 5), 1))
-PAPER_V_IMP = (3e3, 4e3, 5e3, 6e3, 7e3)
-PAPER_PHI = (15.0, 30.0, 45.0, 60.0, 75.0)
 #: attempts at a run whose worker process dies (the local pool; Dask has its own allowed-failures)
 MAX_ATTEMPTS = 3
 
@@ -149,8 +145,8 @@ class SweepGrid:
 
     @classmethod
     def paper(cls, **run) -> "SweepGrid":
-        """The paper's 125 scenes (D_pb = 10 km, :data:`PAPER_D_PROJ`, :data:`PAPER_V_IMP`,
-        :data:`PAPER_PHI`) with ``run`` settings (n_target, preset, seed, ...)."""
+        """The paper's 125 scenes (Section 3: D_pb = 10 km, d = 293-1848 m, v = 3-7 km/s,
+        phi = 15-75 deg; :data:`fits.cli.PAPER_D_PROJ` & co.) with ``run`` settings (n_target, preset, seed, ...)."""
         return cls(d_pb=10e3, d_proj=PAPER_D_PROJ, v_imp=PAPER_V_IMP, phi=PAPER_PHI, **run)
 
     @classmethod
