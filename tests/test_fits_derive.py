@@ -43,3 +43,60 @@ def test_refit_partial_and_errors():
 
     in_kms = refit_sevecek2017(x, v / 1e3 * u.km / u.s, slope=Sevecek2017().slope(x, v))
     assert in_kms.relation.coefficients == res.relation.coefficients
+
+
+def synthetic_summary(path, truth, scatter, seed=0):
+    """A sweep summary of the paper's 125 scenes from Eqs. (21)-(24) with ``truth``, each run
+    off by ``scatter`` (dex for the masses, absolute for q): the scatter over impact angles."""
+    from breakups.summary import write_summary
+    from fits import effective_impact_energy, impact_energy, qd_star
+    from fits.cli import PAPER_D_PROJ, PAPER_PHI, PAPER_V_IMP
+
+    rel, rng, rows = Sevecek2017(truth), np.random.default_rng(seed), []
+    for d in PAPER_D_PROJ:
+        for v in PAPER_V_IMP:
+            for phi in PAPER_PHI:
+                x = float(effective_impact_energy(1e4, d, v, phi) / qd_star(1e4))
+                to_pb = 1 + (d / 1e4) ** 3  # the relations give fractions of M_tot, the summary of M_pb
+                lr = rel.largest_remnant(x, v) if rel.has_largest_remnant(x, v) else np.nan
+                rows.append({"name": f"d{d}_v{v}_phi{phi}", "d_pb": 1e4, "d_proj": d, "v_imp": v, "phi": phi,
+                             "q_ratio": float(impact_energy(1e4, d, v) / qd_star(1e4)), "q_eff_ratio": x,
+                             "m_lr": lr * to_pb * 10 ** rng.normal(0, scatter),
+                             "m_lf": rel.largest_fragment(x, v) * to_pb * 10 ** rng.normal(0, scatter),
+                             "q": rel.slope(x, v) + rng.normal(0, scatter), "n_fragments": 100,
+                             "status": "done", "wall_s": 60.0, "diagnosis": ""})
+    rows.append(dict(rows[0], name="broken", m_lr=5.0, m_lf=5.0, q=9.0, status="failed", diagnosis="x"))
+    write_summary(path, rows, ["# synthetic"])
+    return path
+
+
+def test_derive_from_a_sweep_summary_recovers_the_relation(tmp_path, capsys):
+    from fits import relations
+    from fits.derive import derive_from_summary
+
+    truth = Sevecek2017Coefficients(q_v=1.1, q_x=0.09, lr_a=0.9, lr_b=1.2, lf_a=0.4, lf_b=0.25, lf_c=15.0)
+    names = ("q_v", "q_x", "lr_a", "lr_b", "lf_a", "lf_b", "lf_c")
+    path = synthetic_summary(tmp_path / "summary.csv", truth, 0.02)
+    res = derive_from_summary(path)
+    got = res.relation.coefficients
+    for name in names:
+        assert getattr(got, name) == pytest.approx(getattr(truth, name), rel=0.1), name
+        assert abs(getattr(got, name) - getattr(truth, name)) < 5 * res.errors[name], name
+    assert res.n_points["largest_fragment"] == 125  # the failed row is left out
+    # the errors come from the scatter over angles: twice the scatter, about twice the errors
+    wide = derive_from_summary(synthetic_summary(tmp_path / "wide.csv", truth, 0.04))
+    for name in names:
+        assert 1.4 < wide.errors[name] / res.errors[name] < 2.8, name
+    # by name, where relations are named
+    rel = relations.get(f"derived:{path}", v_policy="extrapolate")
+    assert rel.coefficients == got and rel.v_policy == "extrapolate" and rel.name == f"derived:{path}"
+    from breakups.cli import main
+
+    assert main(["relations", "--relation", f"derived:{path}", "--plot", ""]) == 0
+    assert f"# relation derived:{path}" in capsys.readouterr().out
+    with pytest.raises(ValueError, match="finished run"):
+        (tmp_path / "few.csv").write_text("\n".join(path.read_text().splitlines()[:4]) + "\n")
+        derive_from_summary(tmp_path / "few.csv")
+    with pytest.raises(ValueError, match="not a sweep summary"):
+        (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+        relations.get(f"derived:{tmp_path / 'other.csv'}")

@@ -4,6 +4,10 @@ Refits the uncertain coefficients of the Sevecek et al. (2017) forms, Eqs. (21),
 to measured (x = Q_eff/Q*_D, v_imp, M_lr/M_tot, M_lf/M_tot, q) with scipy.optimize.curve_fit,
 keeping the fixed constants of the paper. The result is a :class:`~fits.relations.Sevecek2017`
 with the new coefficients, usable (and registrable) like any other relation.
+
+:func:`derive_from_summary` does it for the summary table of a sweep (``breakups sweep``), with
+uncertainties from the scatter over impact angles; ``fits.relations.get("derived:DIR/summary.csv")``
+gives its relation by name.
 """
 from __future__ import annotations
 
@@ -26,12 +30,15 @@ class DerivedRelation:
 
 
 def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slope=None,
-                      start: Sevecek2017Coefficients | None = None, **policies) -> DerivedRelation:
+                      start: Sevecek2017Coefficients | None = None, sigma: dict | None = None,
+                      **policies) -> DerivedRelation:
     """Fit Eqs. (23) (lr_a, lr_b), (24) (lf_a, lf_b, lf_c) and (21) (q_v, q_x) to measured outcomes.
 
     ``x`` = Q_eff/Q*_D and ``v_imp`` [m/s] per run; each quantity is optional (None keeps the
     paper's coefficients for it) and NaN entries are skipped (e.g. M_lr of runs without a
     largest remnant). Masses are fitted in log10 (they span decades), q linearly.
+    ``sigma``: {"largest_remnant" | "largest_fragment" | "slope": 1-sigma per run, in dex for the
+    masses}; the errors then follow from these (absolute sigma), else from the residuals.
     ``policies`` go to the returned :class:`Sevecek2017` (v_policy, x_policy).
     """
     x = np.asarray(to_si(x, "", "x"), float)
@@ -61,7 +68,10 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
             return np.log10(np.maximum(out, 1e-300)) if log else out
 
         p0 = [getattr(k, n) for n in names]
-        popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=p0, maxfev=20000)
+        sig = None if sigma is None or model not in sigma else np.broadcast_to(np.asarray(sigma[model], float),
+                                                                              x.shape)[ok]
+        popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=p0, sigma=sig,
+                               absolute_sigma=sig is not None, maxfev=20000)
         k = replace(k, **dict(zip(names, map(float, popt))))
         errors.update(zip(names, map(float, np.sqrt(np.diag(pcov)))))
         counts[model] = int(np.count_nonzero(ok))
@@ -70,3 +80,64 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
     fit(largest_fragment, ("lf_a", "lf_b", "lf_c"), "largest_fragment", True)
     fit(slope, ("q_v", "q_x"), "slope", False)
     return DerivedRelation(Sevecek2017(k, **policies), errors, counts)
+
+
+_QUANTITIES = (("largest_remnant", "m_lr", True), ("largest_fragment", "m_lf", True), ("slope", "q", False))
+
+
+def derive_from_summary(path, **policies) -> DerivedRelation:
+    """Refit Eqs. (21), (23), (24) to the finished runs of a sweep's summary.csv (``breakups sweep``).
+
+    x = Q_eff/Q*_D (Eq. 20); M_lr, M_lf are taken from fractions of M_pb to fractions of
+    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). As in the paper, the uncertainties come from
+    the scatter over impact angles: a first fit gives the residuals, their standard deviation
+    among the runs of one (d_proj, v_imp) (different phi) is each run's sigma (groups of one run
+    take the pooled value), and the final fit uses these sigmas (absolute). ``policies``: v_policy,
+    x_policy of the returned relation.
+    """
+    from breakups.summary import read_summary
+
+    s = read_summary(path)
+    done = s["status"] == "done"
+    if np.count_nonzero(done) < 4:
+        raise ValueError(f"{path}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
+    x, v = s["q_eff_ratio"][done], s["v_imp"][done]
+    to_tot = 1.0 / (1.0 + (s["d_proj"][done] / s["d_pb"][done]) ** 3)
+    data = {"largest_remnant": s["m_lr"][done] * to_tot, "largest_fragment": s["m_lf"][done] * to_tot,
+            "slope": s["q"][done]}
+    fitted = {m: data[m] if np.count_nonzero(np.isfinite(data[m]) & (data[m] > 0 if log else True)) > 3 else None
+              for m, _, log in _QUANTITIES}
+    if all(y is None for y in fitted.values()):
+        raise ValueError(f"{path}: no quantity (m_lr, m_lf, q) has 4 finite values to fit")
+    first = refit_sevecek2017(x, v, **fitted, **policies)
+    groups = np.unique(np.column_stack([s["d_proj"][done], v]), axis=0, return_inverse=True)[1].ravel()
+    sigma = {}
+    for model, _, log in _QUANTITIES:
+        y = fitted[model]
+        if y is None:
+            continue
+        pred = getattr(first.relation, model)(x, v)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log10(y) - np.log10(pred) if log else y - pred
+        scatter = _scatter_over_angles(r, groups)
+        if scatter is not None:
+            sigma[model] = scatter
+    if not sigma:
+        return first  # no scatter to weigh by (e.g. one angle per scene)
+    return refit_sevecek2017(x, v, **fitted, start=first.relation.coefficients, sigma=sigma, **policies)
+
+
+def _scatter_over_angles(r, groups):
+    """Per run: the standard deviation of the residuals ``r`` within its group (runs differing only
+    in phi); groups with fewer than 2 finite residuals get the pooled value. None if all are 0."""
+    out = np.full(r.shape, np.nan)
+    ss = dof = 0.0
+    for g in np.unique(groups):
+        sel = (groups == g) & np.isfinite(r)
+        if np.count_nonzero(sel) >= 2:
+            out[groups == g] = np.std(r[sel], ddof=1)
+            ss, dof = ss + np.sum((r[sel] - r[sel].mean()) ** 2), dof + np.count_nonzero(sel) - 1
+    if dof == 0 or ss == 0:
+        return None
+    out[~np.isfinite(out) | (out == 0)] = np.sqrt(ss / dof)
+    return out

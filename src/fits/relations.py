@@ -20,6 +20,7 @@ log N(>D) = q log[D]_km + c (Eq. 15), negative.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -295,11 +296,19 @@ def _import_relation(spec: str) -> None:
     register(spec, obj)
 
 
+def _derived(name, relation, **policies) -> Sevecek2017:
+    rel = Sevecek2017(relation.coefficients, **policies)
+    rel.name = name
+    return rel
+
+
 def get(name, **options):
     """The relation registered as ``name`` (a relation object is returned as it is).
 
     ``name`` may also be ``"package.module:Name"``: the class, factory or instance ``Name`` is
-    imported and registered under that name (this is how a command line picks a user's relation).
+    imported and registered under that name (this is how a command line picks a user's relation),
+    or ``"derived:DIR/summary.csv"``: Eqs. (21)-(24) refitted to a sweep's runs
+    (:func:`fits.derive.derive_from_summary`), registered under that name.
 
     Keyword ``options`` go to the relation's constructor (e.g. ``v_policy`` of sevecek2017).
     """
@@ -308,7 +317,11 @@ def get(name, **options):
         if missing:
             raise ValueError(f"{name!r} is not a relation: it lacks {missing}")
         return name
-    if name not in _REGISTRY and ":" in name:
+    if name not in _REGISTRY and name.startswith("derived:"):
+        from fits.derive import derive_from_summary  # fits.derive imports this module
+
+        register(name, functools.partial(_derived, name, derive_from_summary(name[len("derived:"):]).relation))
+    elif name not in _REGISTRY and ":" in name:
         _import_relation(name)
     try:
         entry = _REGISTRY[name]

@@ -23,7 +23,6 @@ one-line diagnosis (the traceback in its ``sweep.json``) and the sweep goes on.
 """
 from __future__ import annotations
 
-import csv
 import datetime
 import json
 import math
@@ -38,14 +37,11 @@ from pathlib import Path
 import numpy as np
 
 from breakups.atomic import atomic_path
+from breakups.summary import COLUMNS, read_summary, write_summary  # noqa: F401  (public here too)
 from fits.cli import PAPER_D_PROJ, PAPER_PHI, PAPER_V_IMP  # the grid of Section 3 [m, m/s, deg]
 from fits.units import in_range, positive
 
 PROJECTILE_KEYS = ("d_proj", "q_ratio", "q_eff_ratio")
-#: summary.csv columns and their units ("" for none; m_lr, m_lf are fractions of M_pb)
-COLUMNS = {"name": "", "d_pb": "m", "d_proj": "m", "v_imp": "m/s", "phi": "deg", "q_ratio": "Q/Q*_D",
-           "q_eff_ratio": "Q_eff/Q*_D", "m_lr": "M_lr/M_pb", "m_lf": "M_lf/M_pb", "q": "", "n_fragments": "",
-           "status": "", "wall_s": "s", "diagnosis": ""}
 #: attempts at a run whose worker process dies (the local pool; Dask has its own allowed-failures)
 MAX_ATTEMPTS = 3
 
@@ -385,42 +381,6 @@ def _finished(run: SweepRun, d: Path) -> dict | None:
     from sph.catalog import read_catalog
 
     return _row(run.name, run.scene, read_catalog(d / "catalog.h5").summary(), status["timings"])
-
-
-def write_summary(path, rows, header=()) -> None:
-    """Write summary rows (dicts with :data:`COLUMNS`) to ``path`` atomically, units in the header."""
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
-        for line in header:
-            fh.write(line + "\n")
-        w = csv.writer(fh)
-        w.writerow([f"{k} [{u}]" if u else k for k, u in COLUMNS.items()])
-        for r in rows:
-            w.writerow([repr(r[k]) if isinstance(r[k], float) else r[k] for k in COLUMNS])
-
-
-def read_summary(path) -> dict:
-    """Read a summary.csv: {column: array} (floats; name, status, diagnosis as str; n_fragments int)."""
-    path = Path(path)
-    with open(path, newline="") as fh:
-        lines = [line for line in fh if not line.startswith("#")]
-    reader = csv.reader(lines)
-    try:
-        head = [h.split(" [")[0] for h in next(reader)]
-    except StopIteration:
-        raise ValueError(f"{path}: empty, not a sweep summary") from None
-    missing = [k for k in COLUMNS if k not in head]
-    if missing:
-        raise ValueError(f"{path}: not a sweep summary, missing column(s) {', '.join(missing)}")
-    body = list(reader)
-    out = {}
-    for k in COLUMNS:
-        col = [row[head.index(k)] for row in body]
-        try:
-            out[k] = (np.array(col, dtype=str) if k in ("name", "status", "diagnosis") else
-                      np.array(col, dtype=int if k == "n_fragments" else float))
-        except ValueError:
-            raise ValueError(f"{path}: column {k} holds a value that is not a number") from None
-    return out
 
 
 # ---------------------------------------------------------------------------------------------
