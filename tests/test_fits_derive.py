@@ -100,3 +100,26 @@ def test_derive_from_a_sweep_summary_recovers_the_relation(tmp_path, capsys):
     with pytest.raises(ValueError, match="not a sweep summary"):
         (tmp_path / "other.csv").write_text("a,b\n1,2\n")
         relations.get(f"derived:{tmp_path / 'other.csv'}")
+
+
+def test_fig4_plot_of_a_summary_and_its_distance_to_digitised_points(tmp_path):
+    from breakups.summary import read_summary
+    from fits.derive import fig4_distance, plot_summary
+
+    path = synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.0)
+    s = read_summary(path)
+    done = s["status"] == "done"
+    # "digitised" points: ours, the masses 0.1 dex higher, q 0.2 higher (first row: calibration)
+    folder = tmp_path / "fig4"
+    folder.mkdir()
+    for dat, col, shift in (("Mlr", "m_lr", 10 ** 0.1), ("Mlf", "m_lf", 10 ** 0.1), ("q", "q", 0.2)):
+        ok = done & np.isfinite(s[col])
+        y = s[col][ok] * shift if dat != "q" else s[col][ok] + shift
+        np.savetxt(folder / f"sevecek2017_Fig4_{dat}.dat", np.vstack([[1, 1], np.column_stack([s["q_eff_ratio"][ok], y])]))
+    dist = plot_summary(path, tmp_path / "fig4.png", digitised=folder)
+    assert (tmp_path / "fig4.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert dist["m_lf"] <= 0.1 + 1e-9 and dist["q"] <= 0.2 + 1e-9  # the shifted copy is at most that far
+    assert dist["m_lf"] > 0.01 and dist["q"] > 0.02  # and not mistaken for the calibration row or ourselves
+    assert plot_summary(path, tmp_path / "plain.png") == {}
+    assert fig4_distance([1.0, 10.0], [0.5, 0.1], [1.0, 10.0], [0.5, 0.1]) == 0.0
+    assert fig4_distance([1.0], [-3.0], [10.0, 100.0], [-3.0, -3.0], log_y=False) == pytest.approx(1.0)

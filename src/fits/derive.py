@@ -12,6 +12,7 @@ gives its relation by name.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import curve_fit
@@ -141,3 +142,75 @@ def _scatter_over_angles(r, groups):
         return None
     out[~np.isfinite(out) | (out == 0)] = np.sqrt(ss / dof)
     return out
+
+
+
+_PANELS = (("m_lr", "largest_remnant", "M_lr / M_pb", "Mlr"), ("m_lf", "largest_fragment", "M_lf / M_pb", "Mlf"),
+           ("q", "slope", "q", "q"))
+
+
+def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
+    """Fig. 4-like panels of a sweep (a summary.csv): M_lr/M_pb, M_lf/M_pb and q of its finished
+    runs against Q_eff/Q*_D, coloured by speed, over ``relation``'s curves per speed (fractions of
+    M_tot, within 0.6 % of M_pb on the paper's grid) and, with ``digitised`` (a folder holding
+    ``sevecek2017_Fig4_{Mlr,Mlf,q}.dat``), the paper's digitised points. Writes a PNG to ``path``.
+
+    Returns {column: distance of our points to the digitised ones} (empty without them): the RMS
+    over our points of the distance to the nearest digitised point in (log10 x, log10 y), y
+    linear for q.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import breakups
+    from breakups.summary import read_summary
+    from fits import relations
+
+    s = read_summary(summary)
+    rel = relations.get(relation)
+    done = s["status"] == "done"
+    speeds = np.unique(s["v_imp"][done])
+    colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(speeds), 1)))
+    fig, axes = plt.subplots(3, 1, figsize=(6.5, 8), sharex=True)
+    xs = np.logspace(-2, np.log10(20.0), 300)
+    distances = {}
+    for ax, (col, method, label, dat) in zip(axes, _PANELS):
+        log_y = col != "q"
+        for v, colour in zip(speeds, colours):
+            ax.plot(xs, getattr(rel, method)(xs, v), color=colour, lw=0.8)
+            sel = done & (s["v_imp"] == v)
+            ax.plot(s["q_eff_ratio"][sel], s[col][sel], "o", color=colour, ms=4, label=f"{v / 1e3:g} km/s")
+        if digitised is not None:
+            px, py = np.loadtxt(Path(digitised) / f"sevecek2017_Fig4_{dat}.dat")[1:].T  # row 1: calibration
+            ax.plot(px, py, "s", mfc="none", color="0.4", ms=4, label="Fig. 4 (digitised)")
+            ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
+            if np.any(ours):
+                distances[col] = fig4_distance(s["q_eff_ratio"][ours], s[col][ours], px, py, log_y=log_y)
+        ax.set_xscale("log")
+        if log_y:
+            ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[0].set_title(f"{Path(summary)}: {np.count_nonzero(done)} runs; curves: {rel.name} "
+                      f"(breakups {breakups.__version__})", fontsize=8)
+    axes[-1].set_xlabel("Q_eff / Q*_D")
+    fig.tight_layout()
+    from breakups.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return distances
+
+
+def fig4_distance(x, y, px, py, *, log_y=True) -> float:
+    """RMS over the points (x, y) of the distance to the nearest point of (px, py), in the plane
+    (log10 x, log10 y) (``log_y`` False: y linear)."""
+    f = np.log10 if log_y else (lambda a: np.asarray(a, float))
+    a = np.column_stack([np.log10(x), f(y)])
+    b = np.column_stack([np.log10(px), f(py)])
+    nearest = np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), axis=1)
+    return float(np.sqrt(np.mean(nearest ** 2)))

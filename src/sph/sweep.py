@@ -453,7 +453,10 @@ class _DaskCluster:
         except ImportError:
             raise ValueError("--scheduler needs dask.distributed: pip install -e '.[distributed]'") from None
         self.distributed = distributed
-        self.client = scheduler if isinstance(scheduler, distributed.Client) else distributed.Client(scheduler)
+        try:
+            self.client = scheduler if isinstance(scheduler, distributed.Client) else distributed.Client(scheduler)
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
         self.own = self.client is not scheduler
         self.client.wait_for_workers(1)
         workers = self.client.scheduler_info(n_workers=-1)["workers"]
