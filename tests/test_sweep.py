@@ -85,6 +85,10 @@ def test_grid_file_and_its_errors(tmp_path):
     again = SweepGrid.from_toml(back).runs()
     assert [(a.name, a.config.to_dict()) for a in again] == [(a.name, a.config.to_dict()) for a in runs]
 
+    odd = SweepGrid(d_pb=10e3, d_proj=[1001.0, 1003.0], v_imp=[3e3], phi=[45.0], n_target=1000)  # 1.001 km * 1e3
+    back.write_text(odd.to_toml())                                         # is 1000.9999999999999 m
+    assert [r.config.to_dict() for r in SweepGrid.from_toml(back).runs()] == [r.config.to_dict() for r in odd.runs()]
+
     paper = SweepGrid.paper(n_target=1000).runs()
     assert len(paper) == 125 and len({r.name for r in paper}) == 125
     d = sorted({r.scene["d_proj"] for r in paper})

@@ -32,6 +32,7 @@ import tomllib
 import traceback
 import uuid
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 
 import numpy as np
@@ -134,15 +135,15 @@ class SweepGrid:
                         raise ValueError(f"grid run {where}: {exc}") from None
                     qd = qd_star(self.d_pb, law=scene.qd_star_law)
                     name = f"{tag}{value / 1e3 if kind == 'd_proj' else value:.6g}_v{v / 1e3:.6g}_phi{phi:.6g}"
+                    q_eff = effective_impact_energy(self.d_pb, d, v, phi, rho) / qd
                     yield SweepRun(name, {"d_pb": self.d_pb, "d_proj": d, "v_imp": v, "phi": phi,
                                           "q_ratio": float(impact_energy(self.d_pb, d, v, rho) / qd),
-                                          "q_eff_ratio": float(effective_impact_energy(self.d_pb, d, v, phi, rho) / qd)},
-                                   cfg)
+                                          "q_eff_ratio": float(q_eff)}, cfg)
 
     @classmethod
     def paper(cls, **run) -> "SweepGrid":
         """The paper's 125 scenes (Section 3: D_pb = 10 km, d = 293-1848 m, v = 3-7 km/s,
-        phi = 15-75 deg; :data:`fits.cli.PAPER_D_PROJ` & co.) with ``run`` settings (n_target, preset, seed, ...)."""
+        phi = 15-75 deg; :data:`fits.cli.PAPER_D_PROJ` & co.) with ``run`` settings (n_target, seed, ...)."""
         return cls(d_pb=10e3, d_proj=PAPER_D_PROJ, v_imp=PAPER_V_IMP, phi=PAPER_PHI, **run)
 
     @classmethod
@@ -178,20 +179,21 @@ class SweepGrid:
                 raise ValueError(f"{where}: [grid] needs {' and '.join(missing)}")
         kw = {}
         for key, value in g.items():
-            scale = 1e3 if key in ("d_pb", "d_proj", "v_imp") else 1.0  # km, km/s -> SI
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) if key == "d_pb" else (
-                isinstance(value, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value))
-            if not ok:
-                raise ValueError(f"{where}: [grid] {key} must be {'a number' if key == 'd_pb' else 'a list of numbers'}, "
-                                 f"got {value!r}")
-            kw[key] = value * scale if key == "d_pb" else [x * scale for x in value]
+            si = _from_km if key in ("d_pb", "d_proj", "v_imp") else float  # km, km/s -> SI
+            if key == "d_pb" and _is_number(value):
+                kw[key] = si(value)
+            elif key != "d_pb" and isinstance(value, list) and all(map(_is_number, value)):
+                kw[key] = [si(x) for x in value]
+            else:
+                raise ValueError(f"{where}: [grid] {key} must be {'a number' if key == 'd_pb' else 'a list of numbers'}"
+                                 f", got {value!r}")
         for key, value in run.items():
-            kind = {"preset": str, "contact_rule": str, "t_handoff": float, "dt": float}.get(key, int)
-            ok = isinstance(value, str) if kind is str else (
-                not isinstance(value, bool) and isinstance(value, (int, float) if kind is float else int))
+            kind = {"preset": "a string", "contact_rule": "a string", "t_handoff": "a number", "dt": "a number"}.get(
+                key, "an integer")
+            ok = {"a string": isinstance(value, str), "a number": _is_number(value),
+                  "an integer": _is_number(value) and isinstance(value, int)}[kind]
             if not ok:
-                raise ValueError(f"{where}: [run] {key} must be {'a string' if kind is str else 'a number' if kind is float else 'an integer'}, "
-                                 f"got {value!r}")
+                raise ValueError(f"{where}: [run] {key} must be {kind}, got {value!r}")
             kw[key] = value
         try:
             return cls.paper(**kw) if paper_grid else cls(**kw)
@@ -204,16 +206,30 @@ class SweepGrid:
         from sph.pipeline import _toml_value
 
         kind = self.projectile
-        scale = {"d_proj": 1e-3}.get(kind, 1.0)
+        km = kind == "d_proj"
         lines = [f"# asteroid-breakups {breakups.__version__}: sweep grid ({len(self._runs)} runs)", "[grid]",
-                 f"d_pb = {_toml_value(self.d_pb / 1e3)}  # km",
-                 f"{kind} = {_toml_value([x * scale for x in getattr(self, kind)])}" + ("  # km" if scale != 1 else ""),
-                 f"v_imp = {_toml_value([v / 1e3 for v in self.v_imp])}  # km/s",
+                 f"d_pb = {_toml_value(_to_km(self.d_pb))}  # km",
+                 f"{kind} = {_toml_value([_to_km(x) if km else x for x in getattr(self, kind)])}" + ("  # km" * km),
+                 f"v_imp = {_toml_value([_to_km(v) for v in self.v_imp])}  # km/s",
                  f"phi = {_toml_value(list(self.phi))}  # deg", "", "[run]"]
         for key in _RUN_KEYS:
             if getattr(self, key) is not None:
                 lines.append(f"{key} = {_toml_value(getattr(self, key))}")
         return "\n".join(lines) + "\n"
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _from_km(x) -> float:
+    """km -> m as decimals (0.001 km is 1 m, not 1.0000000000000002): a grid file written by
+    :meth:`SweepGrid.to_toml` reads back to the same floats, so a resumed sweep finds its runs."""
+    return float(Decimal(repr(x)) * 1000)
+
+
+def _to_km(x) -> float:
+    return float(Decimal(repr(x)) / 1000)
 
 
 def _values(v, name) -> tuple:
