@@ -279,7 +279,7 @@ def run_task(task: dict) -> dict:
         row = _row(task["name"], task["scene"], run.catalog.summary(), run.timings)
     except Exception as exc:  # a failing run is recorded, the sweep goes on
         info["traceback"] = traceback.format_exc()
-        row = failed_row(task["name"], task["scene"], exc, time.perf_counter() - t0)
+        row = _failed_row(task["name"], task["scene"], exc, time.perf_counter() - t0)
     info.update(status=row["status"], diagnosis=row["diagnosis"], row=row,
                 finished=datetime.datetime.now(datetime.timezone.utc).isoformat())
     _write_json(d / "sweep.json", info)
@@ -298,7 +298,7 @@ def _row(name, scene, summary, timings) -> dict:
             "wall_s": float(sum(timings.values())), "diagnosis": ""}
 
 
-def failed_row(name, scene, exc, wall_s) -> dict:
+def _failed_row(name, scene, exc, wall_s) -> dict:
     """The summary row of a run that failed with ``exc`` (its diagnosis on one line)."""
     why = " ".join(f"{type(exc).__name__}: {exc}".split())
     return {"name": name, **scene, "m_lr": math.nan, "m_lf": math.nan, "q": math.nan, "n_fragments": 0,
@@ -446,7 +446,7 @@ class _LocalPool:
                         if attempts[t["name"]] < MAX_ATTEMPTS:
                             pending.append(t)
                         else:
-                            yield failed_row(t["name"], t["scene"], RuntimeError(
+                            yield _failed_row(t["name"], t["scene"], RuntimeError(
                                 f"the worker process died {MAX_ATTEMPTS} times running it"), math.nan)
 
 
@@ -494,7 +494,7 @@ class _DaskCluster:
                 try:
                     yield fut.result()
                 except Exception as exc:  # KilledWorker & co.: the infrastructure gave up on the run
-                    yield failed_row(t["name"], t["scene"], exc, math.nan)
+                    yield _failed_row(t["name"], t["scene"], exc, math.nan)
         finally:
             if self.own:
                 self.client.close()
