@@ -116,6 +116,14 @@ def test_grid_file_and_its_errors(tmp_path):
     err(TINY.replace("d_proj = [2.0, 1.5]", "q_eff_ratio = [1e5]"), "q_eff_ratio = 100000, v_imp = 5000.*larger than the target")
     err(TINY, "either a \\[grid\\] table or --paper-grid", paper_grid=True)
     err("[grid\n", "not valid TOML")
+    run_only = tmp_path / "run_only.toml"
+    run_only.write_text("[run]\nn_target = 2000\nseed = 3\n")
+    paper_run = SweepGrid.from_toml(run_only, paper_grid=True).runs()
+    assert [r.name for r in paper_run] == [r.name for r in paper]
+    assert paper_run[0].config.fragmentation.scene.n_target == 2000 and paper_run[0].config.fragmentation.seed == 3
+    from breakups.cli import main
+
+    assert main(["sweep", "-o", str(tmp_path / "x")]) == 2 and not (tmp_path / "x").exists()  # no grid given
 
 
 # ---------------------------------------------------------------------------------------------
