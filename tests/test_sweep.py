@@ -112,6 +112,12 @@ def test_grid_file_and_its_errors(tmp_path):
     err(TINY.replace("v_imp = [5]\n", ""), r"\[grid\] needs v_imp")
     err(TINY.replace("n_target = 250", "n_target = 2.5e2"), r"\[run\] n_target must be an integer")
     err(TINY.replace("seed = 1", 'seed = 1\npreset = "quick"'), "preset must be one of fast, paper")
+    err(TINY.replace("seed = 1", 'seed = 1\ncollision_model = "stick"'), "collision_model")
+    bouncy = tmp_path / "bouncy.toml"
+    bouncy.write_text(TINY.replace("seed = 1", 'seed = 1\ncollision_model = "merge_or_bounce"\ncontact_rule = "approaching"'))
+    cfg = SweepGrid.from_toml(bouncy).runs()[0].config
+    assert cfg.reaccumulation.collision_model == "merge_or_bounce"
+    assert cfg.handoff.contact_rule == cfg.reaccumulation.contact_rule == "approaching"
     err(TINY.replace("d_proj = [2.0, 1.5]", "d_proj = [12.0]"), "d_proj = 12000.*d_proj must be in")
     err(TINY.replace("d_proj = [2.0, 1.5]", "q_eff_ratio = [1e5]"), "q_eff_ratio = 100000, v_imp = 5000.*larger than the target")
     err(TINY, "either a \\[grid\\] table or --paper-grid", paper_grid=True)

@@ -47,7 +47,8 @@ PROJECTILE_KEYS = ("d_proj", "q_ratio", "q_eff_ratio")
 MAX_ATTEMPTS = 3
 
 _GRID_KEYS = ("d_pb",) + PROJECTILE_KEYS + ("v_imp", "phi")
-_RUN_KEYS = ("n_target", "n_impactor", "preset", "seed", "t_handoff", "dt", "n_steps", "contact_rule")
+_RUN_KEYS = ("n_target", "n_impactor", "preset", "seed", "t_handoff", "dt", "n_steps", "contact_rule",
+             "collision_model")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -87,6 +88,7 @@ class SweepGrid:
     dt: float | None = None
     n_steps: int | None = None
     contact_rule: str | None = None
+    collision_model: str | None = None
     _runs: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -128,7 +130,8 @@ class SweepGrid:
                                       n_impactor=self.n_impactor, **{kind: value})
                         cfg = override(scene_config(scene, t_handoff=self.t_handoff, seed=self.seed,
                                                     preset=self.preset),
-                                       dt=self.dt, n_steps=self.n_steps, contact_rule=self.contact_rule)
+                                       dt=self.dt, n_steps=self.n_steps, contact_rule=self.contact_rule,
+                                       collision_model=self.collision_model)
                         rho = cfg.fragmentation.material.density
                         d = scene.projectile_diameter(rho)
                     except ValueError as exc:
@@ -150,7 +153,7 @@ class SweepGrid:
     def from_toml(cls, path, *, paper_grid: bool = False) -> "SweepGrid":
         """Read a grid file: ``[grid]`` (d_pb [km]; d_proj [km], q_ratio or q_eff_ratio; v_imp [km/s];
         phi [deg]) and ``[run]`` (n_target, n_impactor, preset, seed, t_handoff [s], dt [s], n_steps,
-        contact_rule). ``paper_grid``: the paper's scenes; the file then has only ``[run]``."""
+        contact_rule, collision_model). ``paper_grid``: the paper's scenes; the file then has only ``[run]``."""
         path = Path(path)
         try:
             data = tomllib.loads(path.read_text())
@@ -188,8 +191,8 @@ class SweepGrid:
                 raise ValueError(f"{where}: [grid] {key} must be {'a number' if key == 'd_pb' else 'a list of numbers'}"
                                  f", got {value!r}")
         for key, value in run.items():
-            kind = {"preset": "a string", "contact_rule": "a string", "t_handoff": "a number", "dt": "a number"}.get(
-                key, "an integer")
+            kind = {"preset": "a string", "contact_rule": "a string", "collision_model": "a string",
+                    "t_handoff": "a number", "dt": "a number"}.get(key, "an integer")
             ok = {"a string": isinstance(value, str), "a number": _is_number(value),
                   "an integer": _is_number(value) and isinstance(value, int)}[kind]
             if not ok:

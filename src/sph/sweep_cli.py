@@ -10,7 +10,8 @@ The grid file (TOML; lengths in km, speeds in km/s, angles in deg; unknown keys 
     [run]                     # optional; the defaults of breakups impact
     n_target = 1000
     preset = "fast"           # or "paper"
-    seed = 1                  # also: n_impactor, t_handoff [s], dt [s], n_steps, contact_rule
+    seed = 1                  # also: n_impactor, t_handoff [s], dt [s], n_steps, contact_rule,
+                              # collision_model
 
 ``--paper-grid`` uses the paper's 125 scenes (d = 0.293-1.848 km in 5 logarithmic steps,
 v = 3-7 km/s, phi = 15-75 deg); a GRID file then gives only [run]. Each run gets a directory
