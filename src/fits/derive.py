@@ -4,10 +4,15 @@ Refits the uncertain coefficients of the Sevecek et al. (2017) forms, Eqs. (21),
 to measured (x = Q_eff/Q*_D, v_imp, M_lr/M_tot, M_lf/M_tot, q) with scipy.optimize.curve_fit,
 keeping the fixed constants of the paper. The result is a :class:`~fits.relations.Sevecek2017`
 with the new coefficients, usable (and registrable) like any other relation.
+
+:func:`derive_from_summary` does it for the summary table of a sweep (``breakups sweep``), with
+uncertainties from the scatter over impact angles; ``fits.relations.get("derived:DIR/summary.csv")``
+gives its relation by name.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import curve_fit
@@ -26,12 +31,15 @@ class DerivedRelation:
 
 
 def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slope=None,
-                      start: Sevecek2017Coefficients | None = None, **policies) -> DerivedRelation:
+                      start: Sevecek2017Coefficients | None = None, sigma: dict | None = None,
+                      **policies) -> DerivedRelation:
     """Fit Eqs. (23) (lr_a, lr_b), (24) (lf_a, lf_b, lf_c) and (21) (q_v, q_x) to measured outcomes.
 
     ``x`` = Q_eff/Q*_D and ``v_imp`` [m/s] per run; each quantity is optional (None keeps the
     paper's coefficients for it) and NaN entries are skipped (e.g. M_lr of runs without a
     largest remnant). Masses are fitted in log10 (they span decades), q linearly.
+    ``sigma``: {"largest_remnant" | "largest_fragment" | "slope": 1-sigma per run, in dex for the
+    masses}; the errors then follow from these (absolute sigma), else from the residuals.
     ``policies`` go to the returned :class:`Sevecek2017` (v_policy, x_policy).
     """
     x = np.asarray(to_si(x, "", "x"), float)
@@ -61,7 +69,10 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
             return np.log10(np.maximum(out, 1e-300)) if log else out
 
         p0 = [getattr(k, n) for n in names]
-        popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=p0, maxfev=20000)
+        sig = None if sigma is None or model not in sigma else np.broadcast_to(np.asarray(sigma[model], float),
+                                                                              x.shape)[ok]
+        popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=p0, sigma=sig,
+                               absolute_sigma=sig is not None, maxfev=20000)
         k = replace(k, **dict(zip(names, map(float, popt))))
         errors.update(zip(names, map(float, np.sqrt(np.diag(pcov)))))
         counts[model] = int(np.count_nonzero(ok))
@@ -70,3 +81,136 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
     fit(largest_fragment, ("lf_a", "lf_b", "lf_c"), "largest_fragment", True)
     fit(slope, ("q_v", "q_x"), "slope", False)
     return DerivedRelation(Sevecek2017(k, **policies), errors, counts)
+
+
+_QUANTITIES = (("largest_remnant", "m_lr", True), ("largest_fragment", "m_lf", True), ("slope", "q", False))
+
+
+def derive_from_summary(path, **policies) -> DerivedRelation:
+    """Refit Eqs. (21), (23), (24) to the finished runs of a sweep's summary.csv (``breakups sweep``).
+
+    x = Q_eff/Q*_D (Eq. 20); M_lr, M_lf are taken from fractions of M_pb to fractions of
+    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). As in the paper, the uncertainties come from
+    the scatter over impact angles: a first fit gives the residuals, their standard deviation
+    among the runs of one (d_proj, v_imp) (different phi) is each run's sigma (groups of one run
+    take the pooled value), and the final fit uses these sigmas (absolute). ``policies``: v_policy,
+    x_policy of the returned relation.
+    """
+    from breakups.summary import read_summary
+
+    s = read_summary(path)
+    done = s["status"] == "done"
+    if np.count_nonzero(done) < 4:
+        raise ValueError(f"{path}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
+    x, v = s["q_eff_ratio"][done], s["v_imp"][done]
+    to_tot = 1.0 / (1.0 + (s["d_proj"][done] / s["d_pb"][done]) ** 3)
+    data = {"largest_remnant": s["m_lr"][done] * to_tot, "largest_fragment": s["m_lf"][done] * to_tot,
+            "slope": s["q"][done]}
+    fitted = {m: data[m] if np.count_nonzero(np.isfinite(data[m]) & (data[m] > 0 if log else True)) > 3 else None
+              for m, _, log in _QUANTITIES}
+    if all(y is None for y in fitted.values()):
+        raise ValueError(f"{path}: no quantity (m_lr, m_lf, q) has 4 finite values to fit")
+    first = refit_sevecek2017(x, v, **fitted, **policies)
+    groups = np.unique(np.column_stack([s["d_proj"][done], v]), axis=0, return_inverse=True)[1].ravel()
+    sigma = {}
+    for model, _, log in _QUANTITIES:
+        y = fitted[model]
+        if y is None:
+            continue
+        pred = getattr(first.relation, model)(x, v)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.log10(y) - np.log10(pred) if log else y - pred
+        scatter = _scatter_over_angles(r, groups)
+        if scatter is not None:
+            sigma[model] = scatter
+    if not sigma:
+        return first  # no scatter to weigh by (e.g. one angle per scene)
+    return refit_sevecek2017(x, v, **fitted, start=first.relation.coefficients, sigma=sigma, **policies)
+
+
+def _scatter_over_angles(r, groups):
+    """Per run: the standard deviation of the residuals ``r`` within its group (runs differing only
+    in phi); groups with fewer than 2 finite residuals get the pooled value. None if all are 0."""
+    out = np.full(r.shape, np.nan)
+    ss = dof = 0.0
+    for g in np.unique(groups):
+        sel = (groups == g) & np.isfinite(r)
+        if np.count_nonzero(sel) >= 2:
+            out[groups == g] = np.std(r[sel], ddof=1)
+            ss, dof = ss + np.sum((r[sel] - r[sel].mean()) ** 2), dof + np.count_nonzero(sel) - 1
+    if dof == 0 or ss == 0:
+        return None
+    out[~np.isfinite(out) | (out == 0)] = np.sqrt(ss / dof)
+    return out
+
+
+
+_PANELS = (("m_lr", "largest_remnant", "M_lr / M_pb", "Mlr"), ("m_lf", "largest_fragment", "M_lf / M_pb", "Mlf"),
+           ("q", "slope", "q", "q"))
+
+
+def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
+    """Fig. 4-like panels of a sweep (a summary.csv): M_lr/M_pb, M_lf/M_pb and q of its finished
+    runs against Q_eff/Q*_D, coloured by speed, over ``relation``'s curves per speed (fractions of
+    M_tot, within 0.6 % of M_pb on the paper's grid) and, with ``digitised`` (a folder holding
+    ``sevecek2017_Fig4_{Mlr,Mlf,q}.dat``), the paper's digitised points. Writes a PNG to ``path``.
+
+    Returns {column: distance of our points to the digitised ones} (empty without them): the RMS
+    over our points of the distance to the nearest digitised point in (log10 x, log10 y), y
+    linear for q.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import breakups
+    from breakups.summary import read_summary
+    from fits import relations
+
+    s = read_summary(summary)
+    rel = relations.get(relation)
+    done = s["status"] == "done"
+    speeds = np.unique(s["v_imp"][done])
+    colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(speeds), 1)))
+    fig, axes = plt.subplots(3, 1, figsize=(6.5, 8), sharex=True)
+    xs = np.logspace(-2, np.log10(20.0), 300)
+    distances = {}
+    for ax, (col, method, label, dat) in zip(axes, _PANELS):
+        log_y = col != "q"
+        for v, colour in zip(speeds, colours):
+            ax.plot(xs, getattr(rel, method)(xs, v), color=colour, lw=0.8)
+            sel = done & (s["v_imp"] == v)
+            ax.plot(s["q_eff_ratio"][sel], s[col][sel], "o", color=colour, ms=4, label=f"{v / 1e3:g} km/s")
+        if digitised is not None:
+            px, py = np.loadtxt(Path(digitised) / f"sevecek2017_Fig4_{dat}.dat")[1:].T  # row 1: calibration
+            ax.plot(px, py, "s", mfc="none", color="0.4", ms=4, label="Fig. 4 (digitised)")
+            ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
+            if np.any(ours):
+                distances[col] = fig4_distance(s["q_eff_ratio"][ours], s[col][ours], px, py, log_y=log_y)
+        ax.set_xscale("log")
+        if log_y:
+            ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[0].set_title(f"{Path(summary)}: {np.count_nonzero(done)} runs; curves: {rel.name} "
+                      f"(breakups {breakups.__version__})", fontsize=8)
+    axes[-1].set_xlabel("Q_eff / Q*_D")
+    fig.tight_layout()
+    from breakups.atomic import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, format="png")
+    plt.close(fig)
+    return distances
+
+
+def fig4_distance(x, y, px, py, *, log_y=True) -> float:
+    """RMS over the points (x, y) of the distance to the nearest point of (px, py), in the plane
+    (log10 x, log10 y) (``log_y`` False: y linear)."""
+    f = np.log10 if log_y else (lambda a: np.asarray(a, float))
+    a = np.column_stack([np.log10(x), f(y)])
+    b = np.column_stack([np.log10(px), f(py)])
+    nearest = np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), axis=1)
+    return float(np.sqrt(np.mean(nearest ** 2)))
