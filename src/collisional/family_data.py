@@ -353,6 +353,12 @@ def join_magnitudes(numbers, h_table: MemberTable | None, *, what: str = "member
     ``missing="error"`` raises naming how many numbers (and which) have no H; ``"drop"``
     returns the magnitudes of those found only.
     """
+    return join_members(numbers, h_table, what=what, missing=missing).h
+
+
+def join_members(numbers, h_table: MemberTable | None, *, what: str = "members",
+                 missing: str = "error") -> MemberTable:
+    """The asteroids ``numbers`` with their H from ``h_table`` (as :func:`join_magnitudes`, keeping the numbers)."""
     numbers = np.asarray(numbers, dtype=np.int64)
     if h_table is None:
         raise ValueError(f"{what}: {numbers.size} asteroid numbers but no absolute magnitudes H; "
@@ -373,7 +379,7 @@ def join_magnitudes(numbers, h_table: MemberTable | None, *, what: str = "member
         if not np.any(found):
             raise ValueError(f"{what}: none of the {numbers.size} asteroid numbers is in "
                              f"{h_table.source or 'the H table'}")
-    return h_table.h[order[pos[found]]]
+    return MemberTable(numbers[found], h_table.h[order[pos[found]]], h_table.source)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -418,6 +424,28 @@ def load_observed(path, *, format: str = "auto", albedo=None, family: str | None
     With ``strict`` a cumulative table must already be ordered (D non-increasing, N
     non-decreasing); without it, :func:`fits.read_cumulative_sfd` sorts it.
     """
+    got = load_observed_members(path, format=format, albedo=albedo, family=family, h_table=h_table,
+                                missing=missing, strict=strict)
+    if isinstance(got, CumulativeSFD):
+        return got
+    sfd = cumulative(got.diameter)
+    return CumulativeSFD(sfd.diameter, sfd.number, got.source)
+
+
+@dataclass(frozen=True)
+class ObservedMembers:
+    """Observed family members: ``diameter`` [m] and, where the file names them, asteroid ``number``."""
+
+    diameter: np.ndarray
+    number: np.ndarray | None
+    source: str = ""
+
+
+def load_observed_members(path, *, format: str = "auto", albedo=None, family: str | None = None,
+                          h_table=None, missing: str = "error", strict: bool = True):
+    """The members of an observed family as :class:`ObservedMembers` (member tables and lists,
+    asteroid numbers kept), or the :class:`CumulativeSFD` of a cumulative table; arguments as
+    :func:`load_observed`."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"observed family file {str(path)!r} does not exist")
@@ -431,24 +459,25 @@ def load_observed(path, *, format: str = "auto", albedo=None, family: str | None
                          "p_V is needed to convert H to D (albedo=..., --albedo)")
     if fmt == "pds":
         table = read_pds_family_members(path)
-        h = table.h
     elif fmt == "h-csv":
         table = read_h_table(path)
-        h = table.h
     else:
         numbers = read_family_member_numbers(path, family)
         if h_table is not None and not isinstance(h_table, MemberTable):
             h_path = Path(h_table)
             h_table = read_pds_family_members(h_path) if detect_format(h_path) == "pds" else read_h_table(h_path)
-        h = join_magnitudes(numbers, h_table, what=f"{family} members in {path.name}", missing=missing)
-    sfd = cumulative(diameter_from_h(np.atleast_1d(h), albedo))
-    return CumulativeSFD(sfd.diameter, sfd.number, str(path))
+        table = join_members(numbers, h_table, what=f"{family} members in {path.name}", missing=missing)
+    return ObservedMembers(np.atleast_1d(diameter_from_h(table.h, albedo)), table.number, str(path))
 
 
 def as_observed_sfd(observed) -> CumulativeSFD:
-    """``observed`` as a :class:`CumulativeSFD`: a CumulativeSFD, member diameters [m] or a file path."""
+    """``observed`` as a :class:`CumulativeSFD`: a CumulativeSFD, :class:`ObservedMembers`, member
+    diameters [m] or a file path."""
     if isinstance(observed, CumulativeSFD):
         return observed
+    if isinstance(observed, ObservedMembers):
+        sfd = cumulative(observed.diameter)
+        return CumulativeSFD(sfd.diameter, sfd.number, observed.source)
     if isinstance(observed, (str, Path)):
         return load_observed(observed)
     arr = np.asarray(to_si(observed, "m", "observed"), dtype=np.float64)
