@@ -555,8 +555,9 @@ class InversionResult:
             "ranked": [r.to_dict() for r in self.ranked], "inputs": _jsonable(self.inputs),
         }
 
-    def write_json(self, path) -> Path:
-        return _atomic_write_text(Path(path), json.dumps(self.to_dict(), indent=1))
+    def write_json(self, path, extra: dict | None = None) -> Path:
+        """The result (and the entries of ``extra``, e.g. the interloper report) as JSON, written atomically."""
+        return _atomic_write_text(Path(path), json.dumps({**self.to_dict(), **_jsonable(extra or {})}, indent=1))
 
     def plot(self, path, top: int = 3) -> Path:
         """PNG of the observed cumulative SFD against the ``top`` best model SFDs."""
