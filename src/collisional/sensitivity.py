@@ -69,6 +69,7 @@ def sensitivity(members: ObservedMembers, albedo: float, completeness: float, li
     completeness = float(positive(completeness, "m", "completeness"))
     cases = [(float(in_range(p, "", "albedos", 1e-3, 1.0)), completeness * math.sqrt(albedo / p)) for p in albedos]
     cases += [(albedo, float(positive(c, "m", "completenesses"))) for c in completenesses]
+    cases = list(dict.fromkeys((p, round(c, 6)) for p, c in cases))  # the reference case once
     rows = []
     for library in libraries:
         for p, c in cases:
@@ -122,6 +123,7 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
                 x = np.array([t[0] for t in pts]) * (1.0 if ax is axes[0] else 1e-3)
                 y = np.array([t[1].d_pb for t in pts]) / 1e3
                 err = np.array([[t[1].d_pb - t[1].interval[0], t[1].interval[1] - t[1].d_pb] for t in pts]).T / 1e3
+                err = np.maximum(err, 0.0)  # a percentile interval may miss the best fit
                 ax.errorbar(x, y, yerr=err, color=colours[k % len(colours)], ls="-" if removed else "--",
                             marker="o" if removed else "x", ms=4, capsize=2, lw=1.2,
                             label=f"{Path(lib).name if '/' in lib else lib}" + ("" if removed else " (every member)"))
