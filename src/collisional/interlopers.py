@@ -14,9 +14,12 @@ Two rules, applied in this order to the members above the completeness limit:
     Renyi representation of Pareto order statistics). The j largest fragments (j = 1 ...
     ``max_outliers``) sit above a break when T_j = S_j / mean(S_j+1 ... S_m) is improbably
     large: P(T_j >= t) = (1 + t / (m - j))^-(m - j) (T_j ~ F(2, 2(m - j))). The largest j with
-    P < ``p_value`` / ``max_outliers`` (Bonferroni over j) is flagged. A single body must stand
-    well clear of the rest to be flagged: for a cumulative slope -4 and the default p_value,
-    about 4 times the next fragment.
+    P < ``p_value`` / ``max_outliers`` (Bonferroni over j) is flagged. The default p_value = 1e-4
+    is set by simulated breakups, whose SFDs often have a few large fragments above a break:
+    with it, 2 % of families drawn from the Durda et al. (2007) runs lose fragments (10 % at
+    0.01). A single body is then flagged only far above the next fragment (about 30 times for a
+    cumulative slope -4, 100 times for -3: under a power law of slope q a body r times the next
+    has probability r^q); groups of 2-3 bodies sooner.
 """
 from __future__ import annotations
 
