@@ -107,6 +107,7 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from breakups.atomic import atomic_path
 
@@ -137,6 +138,8 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     axes[1].set_xlabel(f"completeness limit [km] (p_V = {albedo:g})")
     axes[0].set_ylabel("D_pb [km]")
     axes[1].set_xscale("log")
+    axes[1].xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    axes[1].xaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
     axes[0].legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     path = Path(path)

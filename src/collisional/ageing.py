@@ -1,0 +1,227 @@
+"""Synthetic families aged by the collisional model, and the inversion with the ageing in the loop.
+
+:func:`age_family` adds a synthetic family (:mod:`collisional.family`) as one more population to
+a background run configuration (a TOML path or dict for :func:`collisional.evolve`, e.g.
+``examples/main_belt_4gyr.toml``: the Boulder main belt, P_i = 2.86e-18 km^-2 yr^-1, 5.77 km/s
+for every pair), with the Q*_D law, density and dynamical decay of the first background
+population, and evolves both for ``age``. The family enters as its expected SFD binned on the
+run's grid (:func:`family_bins`).
+
+:func:`invert_aged` is the inversion with the ageing in the loop: for every library run and a
+log grid of candidate D_pb, the synthetic family is aged and its mean aged N(>=D) over ``seeds``
+compared with the observed SFD by the scaling misfit of :func:`collisional.invert` (log10 N at
+the observed diameters above completeness, sigma = 0.1 dex); the misfit is interpolated in
+log D_pb by a parabola through the best grid point and its neighbours. The interval is where the
+misfit of the best run rises by ``delta`` (default 1, i.e. Delta chi^2 = 1 with sigma the scatter).
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from collisional.bins import sphere_mass
+from collisional.family import SyntheticFamily
+from fits.units import positive, to_si
+
+YEAR_S = 365.25 * 86400.0
+
+
+def family_bins(family: SyntheticFamily, grid, density: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bodies and mass [kg] per grid bin of the expected SFD of ``family``.
+
+    The largest remnant is one body in its bin; the fragments are the expected N(>=D) - 1 taken
+    at the bin edges and rounded (so the binned N(>=D) is within 0.5 of the expected one), down to where their mass (bins at their nominal mass)
+    reaches the mass of the parent body less the largest remnant (the last bin is cut to close
+    the budget).
+    """
+    edges = grid.edges
+    centres = grid.centers
+    lr = family.largest_remnant
+    if not edges[0] <= lr < edges[-1]:
+        raise ValueError(f"the largest remnant ({lr / 1e3:g} km) is outside the run's grid "
+                         f"({edges[0] / 1e3:g}-{edges[-1] / 1e3:g} km)")
+    cum = np.maximum(family.curve.number(np.minimum(edges, lr)) - 1.0, 0.0)
+    cum[edges > lr] = 0.0
+    cum = np.round(cum)
+    counts = np.maximum(cum[:-1] - cum[1:], 0.0)
+    k_lr = int(np.searchsorted(edges, lr, side="right") - 1)
+    counts[k_lr] += 1.0
+    m_body = sphere_mass(centres, density)
+    budget = float(sphere_mass(family.d_pb, density))
+    mass = counts * m_body
+    above = np.cumsum(mass[::-1])[::-1]              # mass in bins >= k
+    over = np.flatnonzero(above > budget)
+    if over.size:
+        k = int(over[-1])                            # the smallest-size bin that still fits partly
+        room = budget - (above[k] - mass[k])
+        counts[k] = math.floor(max(room, 0.0) / m_body[k])
+        counts[:k] = 0.0
+        mass = counts * m_body
+    return counts, mass
+
+
+def _background(background, base_dir):
+    """(config dict, its folder) of a background given as a TOML path or a dict."""
+    if isinstance(background, (str, Path)):
+        path = Path(background)
+        if not path.is_file():
+            raise FileNotFoundError(f"background config {str(path)!r} does not exist")
+        return tomllib.loads(path.read_text()), path.resolve().parent
+    if isinstance(background, dict):
+        return copy.deepcopy(background), Path(base_dir) if base_dir is not None else Path.cwd()
+    raise ValueError(f"background must be a TOML path or a dict, got {type(background).__name__}")
+
+
+@dataclass(frozen=True)
+class AgedFamily:
+    """A synthetic family before and after ``age`` [s] in the background: the collisional
+    :class:`collisional.io.Run` (population ``"family"``) and the family it started from."""
+
+    family: SyntheticFamily
+    age: float
+    run: object
+    seeds: tuple
+    background: str = ""
+
+    def number(self, diameters, aged: bool = True) -> np.ndarray:
+        """Mean N(>=D) over the seeds at ``diameters`` [m], after (``aged``) or before the ageing."""
+        d = np.atleast_1d(np.asarray(positive(diameters, "m", "diameters"), dtype=np.float64))
+        t = self.age if aged else 0.0
+        return np.mean([self.run.cumulative_at("family", t, d, seed=s) for s in self.seeds], axis=0)
+
+    def change(self, diameters) -> np.ndarray:
+        """N_aged(>=D) / N_initial(>=D) - 1 at ``diameters`` [m]."""
+        before = self.number(diameters, aged=False)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(before > 0, self.number(diameters) / before - 1.0, np.nan)
+
+
+def age_family(family: SyntheticFamily, age, background, *, seeds=(1,), base_dir=None) -> AgedFamily:
+    """Evolve ``family`` for ``age`` [s or Quantity] in ``background`` (module docstring)."""
+    import collisional
+    from collisional.config import load_config
+
+    age = float(positive(to_si(age, "s", "age"), "s", "age"))
+    cfg, base = _background(background, base_dir)
+    pops = cfg.get("population") or []
+    if not pops:
+        raise ValueError("background config has no [[population]]")
+    if any(p.get("name") == "family" for p in pops):
+        raise ValueError("background config already has a population named 'family'")
+    cfg.setdefault("run", {}).update(t_end=age / YEAR_S, output_times=[age / YEAR_S], seeds=list(seeds),
+                                     output="")
+    cfg["run"].pop("output_every", None)
+    cfg.pop("plot", None)
+    spec = load_config(cfg, base_dir=base).spec
+    first = spec.populations[0]
+    counts, mass = family_bins(family, spec.grid, first.density)
+    fam = {"name": "family", "qstar": pops[0]["qstar"],
+           "initial": {"number": counts.tolist(), "diameters_km": (spec.grid.centers / 1e3).tolist(),
+                       "mass_kg": mass.tolist()}}
+    for key in ("density", "decay"):
+        if key in pops[0]:
+            fam[key] = pops[0][key]
+    cfg["population"] = pops + [fam]
+    run = collisional.evolve(cfg, output=False, base_dir=base)
+    return AgedFamily(family, age, run, tuple(seeds), str(background) if not isinstance(background, dict) else "dict")
+
+
+@dataclass(frozen=True)
+class AgedInversion:
+    """Outcome of :func:`invert_aged`: best D_pb [m], its interval, the misfit of every run on
+    the D_pb grid, and the inputs."""
+
+    d_pb: float
+    interval: tuple
+    best_run: str
+    d_pb_grid: np.ndarray
+    misfit: dict                    # run name -> misfit on the grid
+    inputs: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"d_pb_m": self.d_pb, "interval_m": list(self.interval), "best_run": self.best_run,
+                "d_pb_grid_m": self.d_pb_grid.tolist(), "misfit": {k: v.tolist() for k, v in self.misfit.items()},
+                "inputs": self.inputs}
+
+
+def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=None, seeds=(1,),
+                sigma: float = 0.1, delta: float = 1.0, base_dir=None) -> AgedInversion:
+    """Parent-body diameter of an old family with the ageing in the loop (module docstring).
+
+    ``observed``: as for :func:`collisional.invert`; ``library``: an
+    :class:`~collisional.family_data.SFDLibrary` (``runs`` selects from it); ``d_pb``: the grid of
+    candidate D_pb [m] (at least 3, increasing); ``age`` [s or Quantity]; ``background``: a config
+    for :func:`age_family`.
+    """
+    from collisional.family import scaled_family
+    from collisional.family_data import as_observed_sfd
+    from collisional.inverse import _version
+
+    sfd = as_observed_sfd(observed)
+    c = float(positive(completeness, "m", "completeness"))
+    above = sfd.above(c)
+    if above.number[-1] < 3:
+        raise ValueError(f"only {above.number[-1]:g} observed member(s) with D >= completeness = {c / 1e3:g} km")
+    grid = np.asarray(positive(d_pb, "m", "d_pb"), dtype=np.float64)
+    if grid.ndim != 1 or grid.size < 3 or np.any(np.diff(grid) <= 0):
+        raise ValueError("d_pb must be at least 3 increasing candidate diameters [m]")
+    lib = library.select(runs) if runs is not None else library
+    y_obs = np.log10(above.number)
+    misfit = {}
+    for run in lib:
+        vals = []
+        for d in grid:
+            aged = age_family(scaled_family(run, d / run.d_target), age, background, seeds=seeds, base_dir=base_dir)
+            n = aged.number(above.diameter)
+            vals.append(float(np.sum((np.log10(np.maximum(n, 0.1)) - y_obs) ** 2) / sigma ** 2))
+        misfit[run.name] = np.array(vals)
+    best_run = min(misfit, key=lambda k: misfit[k].min())
+    x = np.log10(grid)
+    log_best, m_best, curve = _parabola(x, misfit[best_run])
+    lo, hi = _crossings(x, misfit[best_run], log_best, m_best + delta, curve)
+    inputs = {"observed": getattr(sfd, "source", "") or "diameters", "completeness_m": c, "age_s": float(
+        to_si(age, "s", "age")), "background": str(background) if not isinstance(background, dict) else "dict",
+        "runs": lib.names, "seeds": list(seeds), "sigma_dex": sigma, "delta": delta, "version": _version()}
+    return AgedInversion(10.0 ** log_best, (10.0 ** lo, 10.0 ** hi), best_run, grid, misfit, inputs)
+
+
+def _parabola(x, y):
+    """Minimum (x, y) of the parabola through the smallest grid value and its neighbours, and the
+    parabola's coefficients (None at the grid's edge)."""
+    i = int(np.argmin(y))
+    if i == 0 or i == x.size - 1:
+        return float(x[i]), float(y[i]), None
+    coef = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
+    if coef[0] <= 0:
+        return float(x[i]), float(y[i]), None
+    xm = -coef[1] / (2 * coef[0])
+    return float(xm), float(np.polyval(coef, xm)), coef
+
+
+def _crossings(x, y, x_best, level, coef):
+    """Where the misfit reaches ``level`` on either side of ``x_best``: from the local parabola
+    when it has one, else by linear interpolation on the grid (the grid's end if never)."""
+    if coef is not None:
+        a, b, c0 = coef
+        disc = b * b - 4 * a * (c0 - level)
+        if disc > 0:
+            r = np.sort((-b + np.array([-1.0, 1.0]) * math.sqrt(disc)) / (2 * a))
+            return float(max(r[0], x[0])), float(min(r[1], x[-1]))
+    ends = []
+    for side in (-1, 1):
+        idx = np.flatnonzero((x < x_best) if side < 0 else (x > x_best))
+        idx = idx[::-1] if side < 0 else idx
+        edge = x[0] if side < 0 else x[-1]
+        prev_x, prev_y = x_best, float(np.interp(x_best, x, y))
+        for j in idx:
+            if y[j] >= level:
+                edge = prev_x + (level - prev_y) * (x[j] - prev_x) / (y[j] - prev_y) if y[j] != prev_y else x[j]
+                break
+            prev_x, prev_y = x[j], y[j]
+        ends.append(float(edge))
+    return ends[0], ends[1]
