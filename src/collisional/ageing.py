@@ -9,10 +9,15 @@ run's grid (:func:`family_bins`).
 
 :func:`invert_aged` is the inversion with the ageing in the loop: for every library run and a
 log grid of candidate D_pb, the synthetic family is aged and its mean aged N(>=D) over ``seeds``
-compared with the observed SFD by the scaling misfit of :func:`collisional.invert` (log10 N at
-the observed diameters above completeness, sigma = 0.1 dex); the misfit is interpolated in
-log D_pb by a parabola through the best grid point and its neighbours. The interval is where the
-misfit of the best run rises by ``delta`` (default 1, i.e. Delta chi^2 = 1 with sigma the scatter).
+compared with the observed one. The binned run changes the expected family by the factor
+N_aged(>=D) / N_initial(>=D) (both binned); the model is the family's continuous expected curve
+times that factor, so that it moves smoothly with D_pb and not by whole bins. The misfit is the
+Poisson deviance of the observed counts in log-D bins above completeness (``bins_per_decade``,
+the last bin open above), as ``method="poisson"`` of :func:`collisional.invert` but with the
+largest member counted like the others (an old family's largest body has been eroded too). The
+best D_pb comes from a parabola through the best grid point and its neighbours; the interval is
+where the best run's deviance rises by chi2_1(``confidence``) times the dispersion
+max(1, C_min / (bins - 2)).
 """
 from __future__ import annotations
 
@@ -26,7 +31,7 @@ import numpy as np
 
 from collisional.bins import sphere_mass
 from collisional.family import SyntheticFamily
-from fits.units import positive, to_si
+from fits.units import in_range, positive, to_si
 
 YEAR_S = 365.25 * 86400.0
 
@@ -150,44 +155,66 @@ class AgedInversion:
 
 
 def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=None, seeds=(1,),
-                sigma: float = 0.1, delta: float = 1.0, base_dir=None) -> AgedInversion:
+                bins_per_decade: float = 10.0, confidence: float = 0.68, base_dir=None) -> AgedInversion:
     """Parent-body diameter of an old family with the ageing in the loop (module docstring).
 
     ``observed``: as for :func:`collisional.invert`; ``library``: an
     :class:`~collisional.family_data.SFDLibrary` (``runs`` selects from it); ``d_pb``: the grid of
     candidate D_pb [m] (at least 3, increasing); ``age`` [s or Quantity]; ``background``: a config
-    for :func:`age_family`.
+    for :func:`age_family`; ``seeds``: the ageing runs averaged per candidate.
     """
+    from scipy import stats
+
     from collisional.family import scaled_family
     from collisional.family_data import as_observed_sfd
     from collisional.inverse import _version
 
     sfd = as_observed_sfd(observed)
     c = float(positive(completeness, "m", "completeness"))
-    above = sfd.above(c)
-    if above.number[-1] < 3:
-        raise ValueError(f"only {above.number[-1]:g} observed member(s) with D >= completeness = {c / 1e3:g} km")
+    if sfd.above(c).number[-1] < 3:
+        raise ValueError(f"only {sfd.above(c).number[-1]:g} observed member(s) with D >= completeness = {c / 1e3:g} km")
     grid = np.asarray(positive(d_pb, "m", "d_pb"), dtype=np.float64)
     if grid.ndim != 1 or grid.size < 3 or np.any(np.diff(grid) <= 0):
         raise ValueError("d_pb must be at least 3 increasing candidate diameters [m]")
+    confidence = float(in_range(confidence, "", "confidence", 0.01, 0.999))
+    bpd = float(in_range(bins_per_decade, "", "bins_per_decade", 1.0, 100.0))
+    k = int(math.floor(math.log10(sfd.diameter[0] / c) * bpd)) + 1
+    edges = c * 10.0 ** (np.arange(k + 1) / bpd)        # the last bin is open above the last edge
+    n_obs = _bin_counts(_observed_cumulative(sfd, edges))
     lib = library.select(runs) if runs is not None else library
-    y_obs = np.log10(above.number)
     misfit = {}
     for run in lib:
         vals = []
         for d in grid:
-            aged = age_family(scaled_family(run, d / run.d_target), age, background, seeds=seeds, base_dir=base_dir)
-            n = aged.number(above.diameter)
-            vals.append(float(np.sum((np.log10(np.maximum(n, 0.1)) - y_obs) ** 2) / sigma ** 2))
+            fam = scaled_family(run, d / run.d_target)
+            aged = age_family(fam, age, background, seeds=seeds, base_dir=base_dir)
+            before = aged.number(edges, aged=False)
+            ratio = np.where(before > 0, aged.number(edges) / np.where(before > 0, before, 1.0), 1.0)
+            lam = np.maximum(_bin_counts(fam.curve.number(edges) * ratio), 1e-12)
+            nlog = np.where(n_obs > 0, n_obs * np.log(np.where(n_obs > 0, n_obs, 1.0) / lam), 0.0)
+            vals.append(float(2.0 * np.sum(lam - n_obs + nlog)))
         misfit[run.name] = np.array(vals)
-    best_run = min(misfit, key=lambda k: misfit[k].min())
+    best_run = min(misfit, key=lambda name: misfit[name].min())
     x = np.log10(grid)
     log_best, m_best, curve = _parabola(x, misfit[best_run])
-    lo, hi = _crossings(x, misfit[best_run], log_best, m_best + delta, curve)
-    inputs = {"observed": getattr(sfd, "source", "") or "diameters", "completeness_m": c, "age_s": float(
-        to_si(age, "s", "age")), "background": str(background) if not isinstance(background, dict) else "dict",
-        "runs": lib.names, "seeds": list(seeds), "sigma_dex": sigma, "delta": delta, "version": _version()}
+    dispersion = max(1.0, m_best / max(1, n_obs.size - 2))
+    lo, hi = _crossings(x, misfit[best_run], log_best, m_best + dispersion * stats.chi2.ppf(confidence, 1), curve)
+    inputs = {"observed": getattr(sfd, "source", "") or "diameters", "completeness_m": c,
+              "age_s": float(to_si(age, "s", "age")), "runs": lib.names, "seeds": list(seeds),
+              "background": str(background) if not isinstance(background, dict) else "dict",
+              "bins_per_decade": bpd, "confidence": confidence, "dispersion": dispersion, "version": _version()}
     return AgedInversion(10.0 ** log_best, (10.0 ** lo, 10.0 ** hi), best_run, grid, misfit, inputs)
+
+
+def _observed_cumulative(sfd, edges) -> np.ndarray:
+    """Observed N(>=edge) of a member table (a step function)."""
+    idx = np.searchsorted(-sfd.diameter, -edges, side="right")
+    return np.where(idx > 0, sfd.number[np.maximum(idx - 1, 0)], 0.0)
+
+
+def _bin_counts(cum: np.ndarray) -> np.ndarray:
+    """Counts between consecutive edges from N(>=edge); the last bin is open above."""
+    return np.maximum(np.append(cum[:-1] - cum[1:], cum[-1]), 0.0)
 
 
 def _parabola(x, y):
