@@ -8,16 +8,17 @@ population, and evolves both for ``age``. The family enters as its expected SFD 
 run's grid (:func:`family_bins`).
 
 :func:`invert_aged` is the inversion with the ageing in the loop: for every library run and a
-log grid of candidate D_pb, the synthetic family is aged and its mean aged N(>=D) over ``seeds``
-compared with the observed one. The binned run changes the expected family by the factor
-N_aged(>=D) / N_initial(>=D) (both binned); the model is the family's continuous expected curve
-times that factor, so that it moves smoothly with D_pb and not by whole bins. The misfit is the
-Poisson deviance of the observed counts in log-D bins above completeness (``bins_per_decade``,
-the last bin open above), as ``method="poisson"`` of :func:`collisional.invert` but with the
-largest member counted like the others (an old family's largest body has been eroded too). The
-best D_pb comes from a parabola through the best grid point and its neighbours; the interval is
-where the best run's deviance rises by chi2_1(``confidence``) times the dispersion
-max(1, C_min / (bins - 2)).
+log grid of candidate D_pb, the synthetic family is aged and compared with the observed family
+like with like: the aged bodies of each seed (:meth:`AgedFamily.members`, at their bins' mean
+body mass) and the observed members are counted in the run's own size bins above completeness
+(the last bin open above), and the misfit is the Poisson deviance of the observed counts against
+the mean aged counts over ``seeds`` (as ``method="poisson"`` of :func:`collisional.invert`, but
+with the largest member counted like the others: an old family's largest body erodes too).
+Around the best grid point of the best run, ``refine`` candidates between its neighbours are
+aged too and a parabola fitted to their misfits (least squares) gives D_pb; the interval is where
+it rises by chi2_1(``confidence``) times the dispersion max(1, C_min / (bins - 2)). Comparing in
+the run's bins matters: counted in other bins, the binned model and the observed alias and the
+misfit jumps by tens between neighbouring candidates.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from collisional.bins import sphere_mass
+from collisional.bins import sphere_diameter, sphere_mass
 from collisional.family import SyntheticFamily
 from fits.units import in_range, positive, to_si
 
@@ -99,6 +100,17 @@ class AgedFamily:
         t = self.age if aged else 0.0
         return np.mean([self.run.cumulative_at("family", t, d, seed=s) for s in self.seeds], axis=0)
 
+    def members(self, seed=None) -> np.ndarray:
+        """Diameters [m] of the aged family's bodies in one seed's run, largest first: each bin's
+        bodies at the diameter of its mean body mass (an aged family to invert as if observed)."""
+        s = self.seeds[0] if seed is None else seed
+        i = self.run.time_index(self.age)
+        p = self.run.populations.index("family")
+        n, m = self.run.number[s][i, p], self.run.mass[s][i, p]
+        k = np.flatnonzero(n >= 1)
+        d = np.repeat(sphere_diameter(m[k] / n[k], self.run.densities[p]), np.round(n[k]).astype(np.int64))
+        return np.sort(d)[::-1]
+
     def change(self, diameters) -> np.ndarray:
         """N_aged(>=D) / N_initial(>=D) - 1 at ``diameters`` [m]."""
         before = self.number(diameters, aged=False)
@@ -147,15 +159,19 @@ class AgedInversion:
     d_pb_grid: np.ndarray
     misfit: dict                    # run name -> misfit on the grid
     inputs: dict = field(default_factory=dict)
+    fine_d_pb: np.ndarray = field(default_factory=lambda: np.empty(0))   # the best run's refined grid
+    fine_misfit: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     def to_dict(self) -> dict:
         return {"d_pb_m": self.d_pb, "interval_m": list(self.interval), "best_run": self.best_run,
                 "d_pb_grid_m": self.d_pb_grid.tolist(), "misfit": {k: v.tolist() for k, v in self.misfit.items()},
+                "fine_d_pb_m": self.fine_d_pb.tolist(), "fine_misfit": self.fine_misfit.tolist(),
                 "inputs": self.inputs}
 
 
 def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=None, seeds=(1,),
-                bins_per_decade: float = 10.0, confidence: float = 0.68, base_dir=None) -> AgedInversion:
+                confidence: float = 0.68, refine: int = 7,
+                base_dir=None) -> AgedInversion:
     """Parent-body diameter of an old family with the ageing in the loop (module docstring).
 
     ``observed``: as for :func:`collisional.invert`; ``library``: an
@@ -177,33 +193,54 @@ def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=
     if grid.ndim != 1 or grid.size < 3 or np.any(np.diff(grid) <= 0):
         raise ValueError("d_pb must be at least 3 increasing candidate diameters [m]")
     confidence = float(in_range(confidence, "", "confidence", 0.01, 0.999))
-    bpd = float(in_range(bins_per_decade, "", "bins_per_decade", 1.0, 100.0))
-    k = int(math.floor(math.log10(sfd.diameter[0] / c) * bpd)) + 1
-    edges = c * 10.0 ** (np.arange(k + 1) / bpd)        # the last bin is open above the last edge
+    refine = int(in_range(refine, "", "refine", 3, 50))
+    from collisional.config import load_config
+
+    cfg, base = _background(background, base_dir)
+    cfg.setdefault("run", {})["t_end"] = float(to_si(age, "s", "age")) / YEAR_S
+    all_edges = load_config(cfg, base_dir=base).spec.grid.edges
+    edges = all_edges[(all_edges >= c) & (all_edges <= sfd.diameter[0])]   # the last bin is open above
+    if edges.size < 2:
+        raise ValueError(f"the run's size grid has fewer than 2 bin edges between the completeness "
+                         f"{c / 1e3:g} km and the largest member ({sfd.diameter[0] / 1e3:g} km)")
     n_obs = _bin_counts(_observed_cumulative(sfd, edges))
     lib = library.select(runs) if runs is not None else library
-    misfit = {}
-    for run in lib:
-        vals = []
-        for d in grid:
-            fam = scaled_family(run, d / run.d_target)
-            aged = age_family(fam, age, background, seeds=seeds, base_dir=base_dir)
-            before = aged.number(edges, aged=False)
-            ratio = np.where(before > 0, aged.number(edges) / np.where(before > 0, before, 1.0), 1.0)
-            lam = np.maximum(_bin_counts(fam.curve.number(edges) * ratio), 1e-12)
-            nlog = np.where(n_obs > 0, n_obs * np.log(np.where(n_obs > 0, n_obs, 1.0) / lam), 0.0)
-            vals.append(float(2.0 * np.sum(lam - n_obs + nlog)))
-        misfit[run.name] = np.array(vals)
+
+    def deviance(run, d):
+        aged = age_family(scaled_family(run, d / run.d_target), age, background, seeds=seeds, base_dir=base_dir)
+        lam = np.mean([_bin_counts(_member_cumulative(aged.members(s), edges)) for s in seeds], axis=0)
+        lam = np.maximum(lam, 1e-3)   # a bin no seed fills: 1e-3 expected bodies
+        nlog = np.where(n_obs > 0, n_obs * np.log(np.where(n_obs > 0, n_obs, 1.0) / lam), 0.0)
+        return float(2.0 * np.sum(lam - n_obs + nlog))
+
+    misfit = {run.name: np.array([deviance(run, d) for d in grid]) for run in lib}
     best_run = min(misfit, key=lambda name: misfit[name].min())
-    x = np.log10(grid)
-    log_best, m_best, curve = _parabola(x, misfit[best_run])
+    i = int(np.argmin(misfit[best_run]))
+    lo_i, hi_i = max(i - 1, 0), min(i + 1, grid.size - 1)
+    fine = np.geomspace(grid[lo_i], grid[hi_i], refine)
+    fine_misfit = np.array([deviance(lib[best_run], d) for d in fine])
+    x = np.log10(fine)
+    coef = np.polyfit(x, fine_misfit, 2)
+    j = int(np.argmin(fine_misfit))
+    if coef[0] > 0 and x[0] <= -coef[1] / (2 * coef[0]) <= x[-1]:
+        log_best = -coef[1] / (2 * coef[0])
+        m_best = float(np.polyval(coef, log_best))
+    else:   # no minimum inside the refined window: the best refined point
+        log_best, m_best, coef = float(x[j]), float(fine_misfit[j]), None
     dispersion = max(1.0, m_best / max(1, n_obs.size - 2))
-    lo, hi = _crossings(x, misfit[best_run], log_best, m_best + dispersion * stats.chi2.ppf(confidence, 1), curve)
+    level = m_best + dispersion * stats.chi2.ppf(confidence, 1)
+    lo, hi = _crossings(np.log10(grid), misfit[best_run], log_best, level, coef)
     inputs = {"observed": getattr(sfd, "source", "") or "diameters", "completeness_m": c,
               "age_s": float(to_si(age, "s", "age")), "runs": lib.names, "seeds": list(seeds),
               "background": str(background) if not isinstance(background, dict) else "dict",
-              "bins_per_decade": bpd, "confidence": confidence, "dispersion": dispersion, "version": _version()}
-    return AgedInversion(10.0 ** log_best, (10.0 ** lo, 10.0 ** hi), best_run, grid, misfit, inputs)
+              "refine": refine, "confidence": confidence, "dispersion": dispersion, "version": _version()}
+    return AgedInversion(10.0 ** log_best, (10.0 ** lo, 10.0 ** hi), best_run, grid, misfit, inputs,
+                         fine, fine_misfit)
+
+
+def _member_cumulative(d, edges) -> np.ndarray:
+    """N(>=edge) of member diameters ``d``."""
+    return np.count_nonzero(d[None, :] >= edges[:, None], axis=1).astype(np.float64)
 
 
 def _observed_cumulative(sfd, edges) -> np.ndarray:
@@ -215,19 +252,6 @@ def _observed_cumulative(sfd, edges) -> np.ndarray:
 def _bin_counts(cum: np.ndarray) -> np.ndarray:
     """Counts between consecutive edges from N(>=edge); the last bin is open above."""
     return np.maximum(np.append(cum[:-1] - cum[1:], cum[-1]), 0.0)
-
-
-def _parabola(x, y):
-    """Minimum (x, y) of the parabola through the smallest grid value and its neighbours, and the
-    parabola's coefficients (None at the grid's edge)."""
-    i = int(np.argmin(y))
-    if i == 0 or i == x.size - 1:
-        return float(x[i]), float(y[i]), None
-    coef = np.polyfit(x[i - 1:i + 2], y[i - 1:i + 2], 2)
-    if coef[0] <= 0:
-        return float(x[i]), float(y[i]), None
-    xm = -coef[1] / (2 * coef[0])
-    return float(xm), float(np.polyval(coef, xm)), coef
 
 
 def _crossings(x, y, x_best, level, coef):
