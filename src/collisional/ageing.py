@@ -100,16 +100,22 @@ class AgedFamily:
         t = self.age if aged else 0.0
         return np.mean([self.run.cumulative_at("family", t, d, seed=s) for s in self.seeds], axis=0)
 
-    def members(self, seed=None) -> np.ndarray:
-        """Diameters [m] of the aged family's bodies in one seed's run, largest first: each bin's
-        bodies at the diameter of its mean body mass (an aged family to invert as if observed)."""
+    def members(self, d_min, seed=None) -> np.ndarray:
+        """Diameters [m] of the aged family's bodies in one seed's run (default the first), largest
+        first, from the bins reaching above ``d_min`` [m]: each bin's bodies at the diameter of its
+        mean body mass (an aged family to invert as if observed)."""
+        d_min = float(positive(d_min, "m", "d_min"))
+        n, m, p = self.counts(seed)
+        k = np.flatnonzero((n >= 1) & (self.run.edges[1:] > d_min))
+        d = np.repeat(sphere_diameter(m[k] / n[k], self.run.densities[p]), np.round(n[k]).astype(np.int64))
+        return np.sort(d)[::-1]
+
+    def counts(self, seed=None) -> tuple[np.ndarray, np.ndarray, int]:
+        """(bodies, mass [kg]) per bin of the aged family in one seed's run, and its population index."""
         s = self.seeds[0] if seed is None else seed
         i = self.run.time_index(self.age)
         p = self.run.populations.index("family")
-        n, m = self.run.number[s][i, p], self.run.mass[s][i, p]
-        k = np.flatnonzero(n >= 1)
-        d = np.repeat(sphere_diameter(m[k] / n[k], self.run.densities[p]), np.round(n[k]).astype(np.int64))
-        return np.sort(d)[::-1]
+        return self.run.number[s][i, p], self.run.mass[s][i, p], p
 
     def change(self, diameters) -> np.ndarray:
         """N_aged(>=D) / N_initial(>=D) - 1 at ``diameters`` [m]."""
@@ -199,7 +205,8 @@ def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=
     cfg, base = _background(background, base_dir)
     cfg.setdefault("run", {})["t_end"] = float(to_si(age, "s", "age")) / YEAR_S
     all_edges = load_config(cfg, base_dir=base).spec.grid.edges
-    edges = all_edges[(all_edges >= c) & (all_edges <= sfd.diameter[0])]   # the last bin is open above
+    first = int(np.searchsorted(all_edges, c))            # the first run bin entirely above completeness
+    edges = all_edges[first:][all_edges[first:] <= sfd.diameter[0]]   # the last bin is open above
     if edges.size < 2:
         raise ValueError(f"the run's size grid has fewer than 2 bin edges between the completeness "
                          f"{c / 1e3:g} km and the largest member ({sfd.diameter[0] / 1e3:g} km)")
@@ -208,7 +215,7 @@ def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=
 
     def deviance(run, d):
         aged = age_family(scaled_family(run, d / run.d_target), age, background, seeds=seeds, base_dir=base_dir)
-        lam = np.mean([_bin_counts(_member_cumulative(aged.members(s), edges)) for s in seeds], axis=0)
+        lam = np.mean([_open_top(aged.counts(s)[0][first:], n_obs.size) for s in seeds], axis=0)
         lam = np.maximum(lam, 1e-3)   # a bin no seed fills: 1e-3 expected bodies
         nlog = np.where(n_obs > 0, n_obs * np.log(np.where(n_obs > 0, n_obs, 1.0) / lam), 0.0)
         return float(2.0 * np.sum(lam - n_obs + nlog))
@@ -238,9 +245,9 @@ def invert_aged(observed, library, completeness, age, background, *, d_pb, runs=
                          fine, fine_misfit)
 
 
-def _member_cumulative(d, edges) -> np.ndarray:
-    """N(>=edge) of member diameters ``d``."""
-    return np.count_nonzero(d[None, :] >= edges[:, None], axis=1).astype(np.float64)
+def _open_top(counts: np.ndarray, n_bins: int) -> np.ndarray:
+    """The first ``n_bins`` - 1 of ``counts`` and, as the last, the sum of the rest (open bin)."""
+    return np.append(counts[:n_bins - 1], counts[n_bins - 1:].sum())
 
 
 def _observed_cumulative(sfd, edges) -> np.ndarray:
