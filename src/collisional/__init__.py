@@ -13,15 +13,22 @@
   may be Boulder files (:mod:`collisional.boulder`, also the reader of Boulder's output).
 * ``invert`` fits scaled simulated SFDs (Durda et al. 2007 runs) or a parametric relation to an
   observed family SFD for the parent-body diameter (:mod:`collisional.inverse`,
-  :mod:`collisional.family`, :mod:`collisional.family_data`).
+  :mod:`collisional.family`, :mod:`collisional.family_data`); ``find_interlopers`` flags members
+  the breakup cannot have made (:mod:`collisional.interlopers`); :mod:`collisional.sensitivity`
+  tabulates D_pb against albedo, completeness and library; ``age_family`` and ``invert_aged``
+  age synthetic families in a collisional background and invert with the ageing in the loop
+  (:mod:`collisional.ageing`).
 """
 
 # --- parent-body inversion (family SFDs) --------------------------------------------------------
 from collisional.family import SyntheticFamily, relation_family, scaled_family  # noqa: E402
 from collisional.family_data import (  # noqa: E402
-    SFDLibrary, SimulatedRun, diameter_from_h, load_observed, load_sfd_library, run_from_fragments,
+    SFDLibrary, SimulatedRun, diameter_from_h, load_observed, load_observed_members, load_sfd_library,
+    run_from_fragments,
 )
 from collisional.inverse import InversionResult, RelationLibrary, invert  # noqa: E402
+from collisional.interlopers import find_interlopers  # noqa: E402
+from collisional.ageing import age_family, invert_aged  # noqa: E402
 
 
 def __getattr__(name):
