@@ -17,7 +17,8 @@ Files (when ``snapshot_path`` is given, e.g. ``impact.h5``):
 * ``impact_snapshots/t_<time>s.h5``: the state at each of ``config.output_times``;
 * ``impact.checkpoint.h5``: the solver state, rewritten every
   ``config.checkpoint_interval`` seconds of wall time and when a run stops on an
-  error (then it holds the last good state); ``resume=True`` continues from it.
+  error (then it holds the last good state; a state broken between steps is not
+  written, the previous checkpoint stays); ``resume=True`` continues from it.
   It is removed when the run completes.
 
 All files carry the full configuration (TOML), the seed and ``breakups.__version__``.
@@ -198,10 +199,18 @@ class FragmentationRun:
             if s.t < t_end * (1 - 1e-12):
                 s.run(t_end, on_step, stop_times=outputs)
         except SimulationError as exc:
-            where = self.write_checkpoint()
             if bar is not None:
                 bar.close()
-            note = f"; last good state written to {where}" if where is not None else ""
+            bad = s.first_bad()
+            if bad is None:
+                where = self.write_checkpoint()
+                note = f"; last good state written to {where}" if where is not None else ""
+            elif self.paths is not None:    # never overwrite a good checkpoint with a broken state
+                kept = self.paths.checkpoint
+                note = (f"; the current state is broken ({bad[0]} of particle {bad[1]}): "
+                        + (f"{kept} keeps the last checkpoint" if kept.is_file() else "no checkpoint written"))
+            else:
+                note = ""
             raise SimulationError(str(exc) + note, t=exc.t, particle=exc.particle,
                                   quantity=exc.quantity, criterion=exc.criterion) from None
         except KeyboardInterrupt:

@@ -327,7 +327,7 @@ class Solver:
             a[k][...] = self._d[k]
         self._next = self._choose_dt()
         self.energy0 = self.total_energy()
-        self._record(0.0, ("courant", -1))
+        self._record(0.0, ("courant", -1), self._energies(a))
 
     def _allocate(self):
         """Scratch buffers and constants derived from the configuration."""
@@ -396,7 +396,6 @@ class Solver:
                     np.ascontiguousarray(data["neighbour_h0"]))
         hist = data["history"]
         self._history = {k: list(np.asarray(v)) for k, v in hist.items()}
-        self._last_cons = None
         return self
 
     # ------------------------------------------------------------ internals
@@ -493,10 +492,14 @@ class Solver:
             return num.dt_max, "dt_max", -1
         return dt, CRITERION_NAMES[c], int(a["pid"][idx[c]])
 
-    def _record(self, dt, limit):
-        a = self._a
-        cons = _conserved(a["x"], a["v"], a["m"], a["u"])
-        pot = sum(g.potential_energy(a["x"], a["m"], a["h"]) for g in self.accelerations)
+    def _energies(self, s):
+        """(conserved sums of :func:`_conserved`, potential energy) of state ``s``."""
+        m = self._a["m"]
+        return (_conserved(s["x"], s["v"], m, s["u"]),
+                sum(g.potential_energy(s["x"], m, s["h"]) for g in self.accelerations))
+
+    def _record(self, dt, limit, energies):
+        cons, pot = energies
         H = self._history
         H["t"].append(self.t)
         H["dt"].append(dt)
@@ -509,9 +512,9 @@ class Solver:
         H["kinetic_energy"].append(cons[7])
         H["internal_energy"].append(cons[8])
         H["potential_energy"].append(pot)
-        self._last_cons = (cons, pot)
 
     def _fail(self, quantity, particle, limit, dt, reason="non-finite or non-physical"):
+        """Raise :class:`SimulationError`; ``particle``: index in the solver's order (-1: none)."""
         crit, cp = limit
         pid = int(self._a["pid"][particle]) if particle >= 0 else -1
         body = int(self._a["body"][particle]) if particle >= 0 else -1
@@ -521,6 +524,13 @@ class Solver:
         raise SimulationError(msg, t=self.t, particle=pid, quantity=quantity, criterion=crit)
 
     # ------------------------------------------------------------ public
+    def first_bad(self) -> tuple[str, int] | None:
+        """(quantity, particle original index) of the first non-finite or non-physical value of
+        the current state, or None when it is good."""
+        a = self._a
+        code, i = _first_bad(a["x"], a["v"], a["rho"], a["u"], a["h"], a["S"], a["cbrt"])
+        return None if code < 0 else (_QUANTITIES[code], int(a["pid"][i]))
+
     @property
     def next_dt(self) -> float:
         """The step size the criteria allow now."""
@@ -532,10 +542,15 @@ class Solver:
         dt, crit, part = self._next
         if dt_limit is not None and dt_limit < dt * (1.0 + 1e-6):
             dt, crit, part = dt_limit, "output", -1
-        if dt < num.dt_min and crit != "output":
-            self._fail("time step", -1, (crit, part), dt,
-                       reason=f"step {dt:.3g} s below dt_min = {num.dt_min:g} s (runaway) in")
         a, p, d = self._a, self._p, self._d
+        code, i = _first_bad(a["x"], a["v"], a["rho"], a["u"], a["h"], a["S"], a["cbrt"])
+        if code >= 0:                      # changed since the last step (e.g. by a hook)
+            self._fail(_QUANTITIES[code], i, (crit, part), dt,
+                       reason="the state before the step holds a non-finite or non-physical")
+        if dt < num.dt_min and crit != "output":
+            i = int(np.flatnonzero(a["pid"] == part)[0]) if part >= 0 else -1
+            self._fail(f"time step ({crit} criterion)", i, (crit, part), dt,
+                       reason=f"step {dt:.3g} s below dt_min = {num.dt_min:g} s (runaway):")
         _predict_x(dt, a["x"], a["v"], a["acc"], p["x"], p["v"])
         for k in ("rho", "u", "h", "cbrt"):
             _predict_q(dt, a[k], a[_DERIV_OF[k]], p[k])
@@ -554,6 +569,16 @@ class Solver:
         code, i = _first_bad(p["x"], p["v"], p["rho"], p["u"], p["h"], p["S"], p["cbrt"])
         if code >= 0:
             self._fail(_QUANTITIES[code], i, (crit, part), dt)
+        energies = self._energies(p)
+        E = energies[0][7] + energies[0][8] + energies[1]
+        ref = abs(self.energy0) if self.energy0 != 0.0 else 1.0
+        if abs(E - self.energy0) > num.energy_limit * ref:
+            # nothing accepted: state(), the derivatives and the history stay those of the last good step
+            dE = a["m"] * (0.5 * ((p["v"] ** 2).sum(axis=1) - (a["v"] ** 2).sum(axis=1)) + p["u"] - a["u"])
+            i = int(np.argmax(np.abs(dE)))
+            self._fail("total energy", i, (crit, part), dt,
+                       reason=f"relative energy error {(E - self.energy0) / ref:.3g} exceeds energy_limit = "
+                              f"{num.energy_limit:g}; the largest change ({dE[i]:.3g} J) is the")
         # accept: swap state and predicted buffers, new derivatives become current
         for k in _STATE:
             a[k], p[k] = p[k], a[k]
@@ -563,18 +588,7 @@ class Solver:
         self.step_count += 1
         # the stress-state fields (P, cs, sigma) are those of the predicted state
         self._next = self._choose_dt()
-        self._record(dt, (crit, part))
-        E = self._last_cons[0][7] + self._last_cons[0][8] + self._last_cons[1]
-        ref = abs(self.energy0) if self.energy0 != 0.0 else 1.0
-        if abs(E - self.energy0) > num.energy_limit * ref:
-            # roll back to the last good state so that state() shows it
-            for k in _STATE:
-                a[k], p[k] = p[k], a[k]
-            self.t -= dt
-            self.step_count -= 1
-            self._fail("total energy", -1, (crit, part), dt,
-                       reason=f"relative energy error {(E - self.energy0) / ref:.3g} exceeds "
-                              f"energy_limit = {num.energy_limit:g}:")
+        self._record(dt, (crit, part), energies)
         return StepInfo(self.step_count, self.t, dt, crit, part, self.last_neighbours)
 
     def run(self, t_end: float, callback=None, stop_times=()):
