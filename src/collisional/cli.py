@@ -1,6 +1,8 @@
 """``breakups evolve CONFIG.toml``: run the Monte-Carlo collisional model of a TOML config."""
 from __future__ import annotations
 
+import sys
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("evolve", help="evolve populations with the Monte-Carlo collisional model",
@@ -40,7 +42,11 @@ def _run(args) -> int:
     if seeds is not None:
         cfg.seeds = seeds
     print(spec_summary(cfg))
-    run = evolve(cfg, output=args.output, progress=not args.no_progress, resume=not args.no_resume, jobs=args.jobs)
+    try:
+        run = evolve(cfg, output=args.output, progress=not args.no_progress, resume=not args.no_resume, jobs=args.jobs)
+    except RuntimeError as exc:      # the engine's diagnosis (step size, mass budget, max_steps); finished seeds are written
+        print(f"breakups evolve: error: {exc}", file=sys.stderr)
+        return 2
     print(run.summary())
     out = args.output or cfg.output
     if out:

@@ -59,7 +59,24 @@ def _positive(value, unit, name):
     return v
 
 
+def _num(value, name: str, allowed: str) -> float:
+    """A TOML number (not a bool) as a float; ``allowed`` (e.g. "in (0, 1)") goes into the error."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number {allowed}, got {value!r}")
+    return float(value)
+
+
+def _int(value, name: str, low: int, high: int | None = None) -> int:
+    """A TOML integer in [low, high] (high None: no upper limit)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low or (high is not None and value > high):
+        allowed = f"in [{low}, {high}]" if high is not None else f">= {low}"
+        raise ValueError(f"{name} must be an integer {allowed}, got {value!r}")
+    return value
+
+
 def _check_keys(table: dict, allowed: set, where: str):
+    if not isinstance(table, dict):
+        raise ValueError(f"{where} must be a table (key = value pairs), got {table!r}")
     extra = set(table) - allowed
     if extra:
         raise ValueError(f"unknown key(s) {sorted(extra)} in {where}; allowed: {sorted(allowed)}")
@@ -107,6 +124,12 @@ def load_config(config, *, base_dir=None) -> RunConfig:
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: invalid TOML ({exc})") from None
         base = path.resolve().parent
+        try:
+            return _build(raw, base)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(f"{path}: {exc}") from None
     elif isinstance(config, dict):
         raw = copy.deepcopy(config)
         base = Path(base_dir).resolve() if base_dir is not None else Path.cwd()
@@ -141,7 +164,7 @@ def _build(raw: dict, base: Path) -> RunConfig:
     t_start = quantity(run.get("t_start", 0.0), "yr", "run.t_start") * YEAR
     t_end = quantity(run["t_end"], "yr", "run.t_end") * YEAR
     if not t_end > t_start:
-        raise ValueError(f"run.t_end must be later than run.t_start, got {run['t_end']!r}")
+        raise ValueError(f"run.t_end must be later than run.t_start = {t_start / YEAR:g} yr, got {run['t_end']!r}")
     if "output_times" in run:
         outs = np.array([quantity(v, "yr", "run.output_times") * YEAR for v in run["output_times"]])
     elif "output_every" in run:
@@ -157,8 +180,8 @@ def _build(raw: dict, base: Path) -> RunConfig:
     pops_raw = raw.get("population", [])
     if isinstance(pops_raw, dict):
         pops_raw = [pops_raw]
-    if not pops_raw:
-        raise ValueError("the config needs at least one [[population]]")
+    if not pops_raw or not isinstance(pops_raw, list) or not all(isinstance(q, dict) for q in pops_raw):
+        raise ValueError("the config needs at least one [[population]] table")
     names = [p.get("name") for p in pops_raw]
     if any(not isinstance(n, str) or not n for n in names) or len(set(names)) != len(names):
         raise ValueError(f"every [[population]] needs a unique non-empty name, got {names}")
@@ -176,7 +199,7 @@ def _build(raw: dict, base: Path) -> RunConfig:
                      t_end=t_end, output_times=outs, t_start=t_start, numerics=numerics, tail=tail,
                      transport=transport, small_slope=small_slope, sample_relation=sample, tabulate_relation=tabulate,
                      breakup_d_min=_positive(br.get("d_min", 100.0), "km", "breakups.d_min") * 1e3,
-                     breakup_max_lr=float(br.get("max_lr_fraction", 0.5)))
+                     breakup_max_lr=_num(br.get("max_lr_fraction", 0.5), "breakups.max_lr_fraction", "in (0, 1]"))
     spec.validate()
     plot = raw.get("plot", {})
     _check_keys(plot, {"file", "times", "population", "populations"}, "[plot]")
@@ -223,20 +246,28 @@ def _grid(g: dict, pops_raw: list, path) -> Grid:
     _check_keys(g, {"d_min", "d_max", "mass_ratio", "n_bins", "boulder_ib", "index"}, "[grid]")
     if "boulder_ib" in g:
         bins = boulder.read_ib(path(g["boulder_ib"], "grid.boulder_ib"))
-        i = int(g.get("index", 1)) - 1
+        i = _int(g.get("index", 1), "grid.index", 1) - 1
         if not 0 <= i < len(bins):
             raise ValueError(f"grid.index must be in [1, {len(bins)}], got {i + 1}")
         return Grid(bins[i].diameter)
     if g:
         d_min = _positive(g.get("d_min", "1 m"), "km", "grid.d_min") * 1e3
         d_max = None if "d_max" not in g else _positive(g["d_max"], "km", "grid.d_max") * 1e3
-        return Grid.logarithmic(d_min, d_max, mass_ratio=g.get("mass_ratio"), n_bins=g.get("n_bins"))
+        if d_max is not None and not d_max > d_min:
+            raise ValueError(f"grid.d_max must be > grid.d_min = {d_min / 1e3:g} km, got {g['d_max']!r}")
+        ratio = None if "mass_ratio" not in g else _num(g["mass_ratio"], "grid.mass_ratio", "in (1, 100]")
+        if ratio is not None and not 1.0 < ratio <= 100.0:
+            raise ValueError(f"grid.mass_ratio must be in (1, 100], got {g['mass_ratio']!r}")
+        n_bins = None if "n_bins" not in g else _int(g["n_bins"], "grid.n_bins", 3, 100000)
+        if d_max is None and n_bins is None or ratio is None and (n_bins is None or d_max is None):
+            raise ValueError("[grid] needs d_min with mass_ratio and d_max (or n_bins), or n_bins with d_max")
+        return Grid.logarithmic(d_min, d_max, mass_ratio=ratio, n_bins=n_bins)
     # default: the bins of the first population given as Boulder bins
     for p in pops_raw:
         ini = p.get("initial", {})
         if "boulder_ib" in ini:
             bins = boulder.read_ib(path(ini["boulder_ib"], "initial.boulder_ib"))
-            return Grid(bins[int(ini.get("index", 1)) - 1].diameter)
+            return Grid(bins[min(_int(ini.get("index", 1), "initial.index", 1), len(bins)) - 1].diameter)
         if "boulder_sfd" in ini:
             return Grid(boulder.read_sfd_edited(path(ini["boulder_sfd"], "initial.boulder_sfd")).diameter)
     raise ValueError("no [grid] given and no population has Boulder bins to take it from: give "
@@ -255,7 +286,7 @@ def _qstar(q, name, index, path):
     if "boulder_phys_par" in q:
         _check_keys(q, {"boulder_phys_par", "index"}, where)
         rows = boulder.read_phys_par(path(q["boulder_phys_par"], f"{where}.boulder_phys_par"))
-        i = int(q.get("index", index + 1)) - 1
+        i = _int(q.get("index", index + 1), f"{where}.index", 1) - 1
         if not 0 <= i < len(rows):
             raise ValueError(f"{where}.index must be in [1, {len(rows)}], got {i + 1}")
         return rows[i].qstar, rows[i].density
@@ -267,7 +298,8 @@ def _qstar(q, name, index, path):
     if "s" in q:
         _check_keys(q, {"q_ref", "d_ref", "s"}, where)
         return PowerLawQStar(_positive(q.get("q_ref", 1e3), "J/kg", f"{where}.q_ref"),
-                             _positive(q.get("d_ref", 1.0), "km", f"{where}.d_ref") * 1e3, float(q["s"])), None
+                             _positive(q.get("d_ref", 1.0), "km", f"{where}.d_ref") * 1e3,
+                             _num(q["s"], f"{where}.s", "(the exponent)")), None
     if "Q0" in q:
         import fits
         _check_keys(q, {"Q0", "a", "B", "b", "rho", "divisor"}, where)
@@ -301,7 +333,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
             decay = boulder.read_decay_table(path(d["table"], f"{where}.decay.table"))
         elif "boulder_yarko" in d:
             listed = boulder.read_yarko_list(path(d["boulder_yarko"], f"{where}.decay.boulder_yarko"))
-            i = int(d.get("index", index + 1)) - 1
+            i = _int(d.get("index", index + 1), f"{where}.decay.index", 1) - 1
             if not 0 <= i < len(listed):
                 raise ValueError(f"{where}.decay.index must be in [1, {len(listed)}]")
             f = listed[i]
@@ -317,7 +349,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
         d = p["population_decay"]
         _check_keys(d, {"boulder_pop_decay", "column"}, f"{where}.population_decay")
         table = boulder.read_pop_decay(path(d["boulder_pop_decay"], f"{where}.population_decay"))
-        col = int(d.get("column", index + 1)) - 1
+        col = _int(d.get("column", index + 1), f"{where}.population_decay.column", 1) - 1
         if not 0 <= col < table.factor.shape[1]:
             raise ValueError(f"{where}.population_decay.column must be in [1, {table.factor.shape[1]}]")
         pop_decay = functools.partial(table.fraction_removed, col)     # picklable, for --jobs
@@ -341,7 +373,7 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
     if "boulder_ib" in ini:
         _check_keys(ini, {"boulder_ib", "index"}, w)
         bins = boulder.read_ib(path(ini["boulder_ib"], f"{w}.boulder_ib"))
-        i = int(ini.get("index", index + 1)) - 1
+        i = _int(ini.get("index", index + 1), f"{w}.index", 1) - 1
         if not 0 <= i < len(bins):
             raise ValueError(f"{w}.index must be in [1, {len(bins)}], got {i + 1}")
         b = bins[i]
@@ -357,21 +389,55 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
         sfd = fits.read_cumulative_sfd(path(ini["cumulative"], f"{w}.cumulative"),
                                        log10=bool(ini.get("log10", False)), unit=unit)
         if "scale" in ini:
-            sfd = sfd.scaled(float(ini["scale"]))
+            scale = _num(ini["scale"], f"{w}.scale", "> 0")
+            if not (np.isfinite(scale) and scale > 0):
+                raise ValueError(f"{w}.scale must be > 0, got {ini['scale']!r}")
+            sfd = sfd.scaled(scale)
         return initial_from_cumulative(grid, rho, sfd)
     if "power_law" in ini:
+        _check_keys(ini, {"power_law"}, w)
         pl = ini["power_law"]
-        _check_keys(pl, {"slope", "number_at", "diameter_at", "d_max"}, f"{w}.power_law")
-        return initial_power_law(grid, rho, slope=float(pl["slope"]), number_at=float(pl["number_at"]),
-                                 diameter_at=_positive(pl.get("diameter_at", 1.0), "km", "diameter_at") * 1e3,
-                                 d_max=None if "d_max" not in pl else _positive(pl["d_max"], "km", "d_max") * 1e3)
+        w = f"{w}.power_law"
+        _check_keys(pl, {"slope", "number_at", "diameter_at", "d_max"}, w)
+        if "slope" not in pl or "number_at" not in pl:
+            raise ValueError(f"{w} needs slope (cumulative, < 0) and number_at (bodies >= diameter_at, > 0)")
+        slope = _num(pl["slope"], f"{w}.slope", "< 0")
+        if not (np.isfinite(slope) and slope < 0):
+            raise ValueError(f"{w}.slope must be < 0 (cumulative N(>=D) ~ D^slope), got {pl['slope']!r}")
+        number_at = _num(pl["number_at"], f"{w}.number_at", "> 0")
+        if not (np.isfinite(number_at) and number_at > 0):
+            raise ValueError(f"{w}.number_at must be > 0, got {pl['number_at']!r}")
+        return initial_power_law(grid, rho, slope=slope, number_at=number_at,
+                                 diameter_at=_positive(pl.get("diameter_at", 1.0), "km", f"{w}.diameter_at") * 1e3,
+                                 d_max=None if "d_max" not in pl else _positive(pl["d_max"], "km", f"{w}.d_max") * 1e3)
     if "number" in ini:
         _check_keys(ini, {"number", "diameters_km", "mass_kg"}, w)
-        n = np.asarray(ini["number"], dtype=float)
-        d = np.asarray(ini["diameters_km"], dtype=float) * 1e3 if "diameters_km" in ini else grid.centers
-        m = None if "mass_kg" not in ini else np.asarray(ini["mass_kg"], dtype=float)
+        d = _array(ini["diameters_km"], f"{w}.diameters_km", "> 0 km") * 1e3 if "diameters_km" in ini else grid.centers
+        if "diameters_km" in ini and not (np.all(d > 0) and d.size >= 2):
+            raise ValueError(f"{w}.diameters_km must hold at least two diameters > 0 km")
+        n = _array(ini["number"], f"{w}.number", ">= 0", size=d.size)
+        if np.any(n < 0):
+            raise ValueError(f"{w}.number must be >= 0 in every bin, got {n[n < 0][0]:g}")
+        m = None
+        if "mass_kg" in ini:
+            m = _array(ini["mass_kg"], f"{w}.mass_kg", ">= 0 kg", size=d.size)
+            if np.any(m < 0) or np.any((m > 0) != (n > 0)):
+                raise ValueError(f"{w}.mass_kg must be > 0 kg where number > 0 and 0 where it is 0")
         return initial_from_bins(grid, rho, d, n, m)
     raise ValueError(f"{w}: give boulder_ib, boulder_sfd, cumulative, power_law, or number (+ diameters_km)")
+
+
+def _array(value, name: str, allowed: str, size: int | None = None) -> np.ndarray:
+    """A TOML list of finite numbers (``size`` of them, if given) as a float array."""
+    if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise ValueError(f"{name} must be a list of numbers {allowed}, got {value!r}")
+    a = np.asarray(value, dtype=np.float64)
+    if not np.all(np.isfinite(a)):
+        i = int(np.flatnonzero(~np.isfinite(a))[0])
+        raise ValueError(f"{name} must hold finite numbers {allowed}, got {a[i]} at position {i + 1}")
+    if size is not None and a.size != size:
+        raise ValueError(f"{name} must hold {size} values (one per bin), got {a.size}")
+    return a
 
 
 def _collisions(c: dict, names: list, path):
@@ -399,8 +465,8 @@ def _collisions(c: dict, names: list, path):
         except (KeyError, ValueError):
             raise ValueError(f"[[collisions.pair]] needs projectile and target among {names}, got {pr}") from None
         pij = quantity(pr.get("p_i", p_i[i, j]), "km-2 yr-1", "collisions.pair.p_i")
-        if pij < 0:
-            raise ValueError("collisions.pair.p_i must be >= 0")
+        if not (np.isfinite(pij) and pij >= 0):
+            raise ValueError(f"collisions.pair.p_i must be >= 0 km-2 yr-1 (0 switches the pair off), got {pr['p_i']!r}")
         vij = _positive(pr.get("v_imp", v[i, j]), "km/s", "collisions.pair.v_imp")
         p_i[i, j], v[i, j] = pij, vij
         if pr.get("symmetric", True):
@@ -429,15 +495,17 @@ def _numerics(d: dict) -> Numerics:
     for k in ("dt_max", "dt_initial", "dt_min"):
         if k in d:
             setattr(num, k, _positive(d[k], "yr", f"numerics.{k}") * YEAR)
-    for k in ("dt_growth", "max_loss_fraction", "target_loss_fraction", "min_events", "max_courant"):
+    allowed = {"dt_growth": "in [1, 10]", "max_loss_fraction": "in (0, 1)", "target_loss_fraction":
+               "in (0, max_loss_fraction]", "min_events": ">= 0", "max_courant": "in (0, 1]"}
+    for k, a in allowed.items():
         if k in d:
-            setattr(num, k, float(d[k]))
+            setattr(num, k, _num(d[k], f"numerics.{k}", a))
     if "rounding" in d:
-        num.rounding = str(d["rounding"])
+        num.rounding = d["rounding"]
     if "max_steps" in d:
-        num.max_steps = int(d["max_steps"])
+        num.max_steps = _int(d["max_steps"], "numerics.max_steps", 1)
     if "threads" in d:
-        num.threads = int(d["threads"])
+        num.threads = _int(d["threads"], "numerics.threads", 0)
     num.validate()
     return num
 
@@ -450,15 +518,16 @@ def _tail(d: dict) -> TailSpec:
         t.enabled = bool(d["enabled"])
     if "skip_mass_adding" in d:
         t.skip_mass_adding = bool(d["skip_mass_adding"])
-    for k in ("mass_ratio", "safety", "fit_decades"):
+    for k, a in (("mass_ratio", "in (1, 100]"), ("safety", ">= 1"), ("fit_decades", "in [0.1, 5]")):
         if k in d:
-            setattr(t, k, float(d[k]))
+            setattr(t, k, _num(d[k], f"tail.{k}", a))
     if "q_star" in d and d["q_star"] != "law":
         t.q_star = _positive(d["q_star"], "J/kg", "tail.q_star")
     if "max_bins" in d:
-        t.max_bins = int(d["max_bins"])
+        t.max_bins = _int(d["max_bins"], "tail.max_bins", 0, 200)
     if "slope_range" in d:
-        t.slope_range = tuple(float(x) for x in d["slope_range"])
+        t.slope_range = tuple(float(x) for x in _array(d["slope_range"], "tail.slope_range",
+                                                        "(low, high), -10 <= low < high < 0", size=2))
     t.validate()
     return t
 
@@ -477,10 +546,17 @@ def _fragments(d: dict):
     else:
         relation = d.get("relation", "sevecek2017")
     speed = d.get("relation_speed")
-    frag = FragmentationModel(relation, energy=d.get("energy", "auto"),
-                              impact_angle=float(d.get("impact_angle", 45.0)),
-                              relation_speed=None if speed is None else _positive(speed, "km/s", "relation_speed") * 1e3)
-    slope = float(d.get("small_slope", -2.5))
+    angle = _num(d.get("impact_angle", 45.0), "fragments.impact_angle", "in [0, 89] deg")
+    if not 0.0 <= angle <= 89.0:
+        raise ValueError(f"fragments.impact_angle must be in [0, 89] deg, got {d['impact_angle']!r}")
+    speed = None if speed is None else _positive(speed, "km/s", "fragments.relation_speed") * 1e3
+    try:
+        frag = FragmentationModel(relation, energy=d.get("energy", "auto"), impact_angle=angle, relation_speed=speed)
+    except ValueError as exc:
+        raise ValueError(f"[fragments] {exc}") from None
+    slope = _num(d.get("small_slope", -2.5), "fragments.small_slope", "in (-3, 0)")
+    if not -3.0 < slope < 0.0:
+        raise ValueError(f"fragments.small_slope must be in (-3, 0), got {d['small_slope']!r}")
     return frag, slope, bool(d.get("sample_coefficients", False)), bool(d.get("tabulate", True))
 
 

@@ -126,7 +126,8 @@ class Numerics:
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"numerics.{name} must be finite and > 0 s, got {v!r}")
         if self.dt_min > self.dt_max:
-            raise ValueError("numerics.dt_min must be <= numerics.dt_max")
+            raise ValueError(f"numerics.dt_min must be <= numerics.dt_max = {self.dt_max / YEAR:g} yr, "
+                             f"got {self.dt_min / YEAR:g} yr")
         if not (1.0 <= self.dt_growth <= 10.0):
             raise ValueError(f"numerics.dt_growth must be in [1, 10], got {self.dt_growth!r}")
         if not (0.0 < self.max_loss_fraction < 1.0):
@@ -141,7 +142,9 @@ class Numerics:
         if not (isinstance(self.threads, int) and self.threads >= 0):
             raise ValueError(f"numerics.threads must be an integer >= 0, got {self.threads!r}")
         if not (self.min_events >= 0):
-            raise ValueError("numerics.min_events must be >= 0")
+            raise ValueError(f"numerics.min_events must be >= 0, got {self.min_events!r}")
+        if not (isinstance(self.max_steps, int) and self.max_steps >= 1):
+            raise ValueError(f"numerics.max_steps must be an integer >= 1, got {self.max_steps!r}")
 
     @property
     def target_loss(self) -> float:
@@ -185,7 +188,7 @@ class ModelSpec:
         self.p_i = np.asarray(self.p_i, dtype=np.float64).reshape(n, n)
         self.v_imp = np.asarray(self.v_imp, dtype=np.float64).reshape(n, n)
         if np.any(self.p_i < 0) or not np.all(np.isfinite(self.p_i)):
-            raise ValueError("collision probabilities p_i must be finite and >= 0")
+            raise ValueError("collisions.p_i must be finite and >= 0 (0 switches a pair off)")
         if np.any((self.p_i > 0) & ~(self.v_imp > 0)):
             raise ValueError("every pair of populations that collides needs an impact speed v_imp > 0")
         if self.transport is not None:
@@ -198,9 +201,9 @@ class ModelSpec:
         out = out[(out > self.t_start) & (out <= self.t_end)]
         self.output_times = np.union1d(out, [self.t_end])
         if not (-3.0 < self.small_slope < 0.0):
-            raise ValueError(f"small_slope must be in (-3, 0), got {self.small_slope!r}")
+            raise ValueError(f"fragments.small_slope must be in (-3, 0), got {self.small_slope!r}")
         if not (0.0 < self.breakup_max_lr <= 1.0):
-            raise ValueError(f"breakups max_lr_fraction must be in (0, 1], got {self.breakup_max_lr!r}")
+            raise ValueError(f"breakups.max_lr_fraction must be in (0, 1], got {self.breakup_max_lr!r}")
         self.numerics.validate()
         self.tail.validate()
 
