@@ -159,6 +159,24 @@ def test_p_i_1e16_grinds_faster_and_does_not_depend_on_the_first_step(runs):
     assert max(r.stats[1]["worst_accepted_loss"] for r in (run, hard)) <= spec.numerics.max_loss_fraction
 
 
+def test_a_swarm_too_dense_for_dt_min_stops_with_a_diagnosis_and_runs_with_a_smaller_one():
+    """Slope -6 with 1.5e20 one-metre bodies: the tail below the grid (slope limited to -4) erodes
+    the smallest bin by 20 % in 4e-4 yr. With the default dt_min = 1e-3 yr the run stops at t = 0
+    with a one-line diagnosis; with dt_min = 1e-7 yr it runs, the budget exact."""
+    cfg = _config(_power_law(-6.0, 1e20), t_end="1 Myr")
+    cfg["run"]["output_every"] = "0.5 Myr"
+    with pytest.raises(RuntimeError) as err:
+        collisional.evolve(cfg, progress=False)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith("step size fell below numerics.dt_min = 0.001 yr at t = 0 yr")
+    assert re.search(r"the attempt at dt = 0\.00\d+ yr failed because bin 0 \(D = 1 m, N = 1\.5e\+20\) of population "
+                     r"'belt' lost 2\d\.\d% net \(limit numerics\.max_loss_fraction = 0\.2\)", msg), msg
+    cfg["numerics"]["dt_min"] = "1e-7 yr"
+    rc = load_config(cfg)
+    f = figures(collisional.evolve(rc, progress=False), rc.spec)
+    assert f["min_dt_yr"] < 1e-3 and f["rejected"] > 0 and f["steps"] < 1000
+
+
 def test_poisson_rounding_of_counts_below_1e6():
     """Every pair's expected count per step stays below 1e-6 (checked on the rates), and the
     run draws almost nothing: the SFD stays the initial one up to a few collisions."""
@@ -224,6 +242,8 @@ BAD = [  # (where, key, value, the parameter and range the message must name)
     ("initial", "number", [1.0] * 45 + [float("nan")], r"initial\.number must hold finite numbers >= 0, got nan at"),
     ("initial", "number", [1.0, 2.0], r"initial\.number must hold 46 values \(one per bin\), got 2"),
     ("initial", "mass_kg", [-1.0] * 46, r"initial\.mass_kg must be > 0 kg where number > 0"),
+    ("initial", "mass_kg", [0.1 * 2500 * np.pi / 6] + [1.0] * 45,
+     r"initial\.mass_kg / number \(the mean body\) of bin 1 must lie in its mass edges \[925\.6, 1851\) kg, got 130\.9"),
     ("collisions", "p_i", -2.86e-18, r"collisions\.p_i must be >= 0 km-2 yr-1"),
     ("collisions", "p_i", "nan km-2 yr-1", r"collisions\.p_i must be >= 0 km-2 yr-1"),
     ("collisions", "p_i", "2.86e-18 km/s", r"collisions\.p_i must be convertible to km-2 yr-1"),

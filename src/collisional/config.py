@@ -423,6 +423,14 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
             m = _array(ini["mass_kg"], f"{w}.mass_kg", ">= 0 kg", size=d.size)
             if np.any(m < 0) or np.any((m > 0) != (n > 0)):
                 raise ValueError(f"{w}.mass_kg must be > 0 kg where number > 0 and 0 where it is 0")
+            if "diameters_km" not in ini:      # the grid's own bins: each mean body inside its bin
+                me = grid.mass_edges(rho)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    out = (n > 0) & ~((m / n >= me[:-1] * (1 - 1e-9)) & (m / n < me[1:] * (1 + 1e-9)))
+                if np.any(out):
+                    k = int(np.flatnonzero(out)[0])
+                    raise ValueError(f"{w}.mass_kg / number (the mean body) of bin {k + 1} must lie in its mass edges "
+                                     f"[{me[k]:.4g}, {me[k + 1]:.4g}) kg, got {m[k] / n[k]:.4g} kg")
         return initial_from_bins(grid, rho, d, n, m)
     raise ValueError(f"{w}: give boulder_ib, boulder_sfd, cumulative, power_law, or number (+ diameters_km)")
 

@@ -1214,6 +1214,10 @@ class Engine:
         out.append(rec)
 
     def _diagnose_small_step(self, t, dt, failure):
-        return (f"step size fell below numerics.dt_min = {self.spec.numerics.dt_min / YEAR:g} yr at "
-                f"t = {t / YEAR:.6g} yr (dt = {dt / YEAR:.3g} yr): the last attempt failed because {failure} "
-                f"(limit numerics.max_loss_fraction = {self.spec.numerics.max_loss_fraction:g})")
+        num = self.spec.numerics
+        head = f"step size fell below numerics.dt_min = {num.dt_min / YEAR:g} yr at t = {t / YEAR:.6g} yr: "
+        if failure is None:          # the erosion flux's limit asked for it before any attempt
+            return head + (f"the edge-crossing limit numerics.max_courant = {num.max_courant:g} needs "
+                           f"dt = {dt / YEAR:.3g} yr")
+        return head + (f"the attempt at dt = {2 * dt / YEAR:.3g} yr failed because {failure} "
+                       f"(limit numerics.max_loss_fraction = {num.max_loss_fraction:g})")
