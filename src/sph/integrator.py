@@ -24,10 +24,12 @@ criterion and particle (original index) in :attr:`Solver.history`.
 
 Diagnostics every step: total mass, momentum, angular momentum (about the origin),
 kinetic and internal energy (plus the potential energy of any extra
-accelerations). A non-finite value, rho <= 0 or h <= 0, a step below ``dt_min``
-or a relative energy error above ``Numerics.energy_limit`` stops the run with a
-:class:`SimulationError` naming time, particle, quantity and criterion; the state
-before the failed step stays available (:meth:`Solver.state`).
+accelerations). A non-finite value, rho <= 0 or h <= 0 (in the rates, the new state, or the
+state before a step, which a hook may have changed), a step below ``dt_min`` (the particle
+limiting it is named) or a relative energy error above ``Numerics.energy_limit`` (the particle
+whose energy changed most is named) stops the run with a :class:`SimulationError` naming time,
+particle, quantity and criterion; nothing of the failed step is kept: the state, derivatives
+and history are those of the last good step (:meth:`Solver.state`).
 
 Gravity seam: ``accelerations`` is a list of objects with
 ``add_acceleration(x, m, h, acc)`` (add to acc in place, (N, 3)) and
