@@ -68,6 +68,8 @@ CASES = {
     "P_i = 1e-16 km-2 yr-1": _config(_power_law(-2.5, 1e10), collisions={"p_i": "1e-16 km-2 yr-1"}),
     "P_i = 1e-16, first step 10 Myr": _config(_power_law(-2.5, 1e10), collisions={"p_i": "1e-16 km-2 yr-1"},
                                               numerics={"dt_initial": "10 Myr"}),
+    "P_i = 1e-16, Poisson": _config(_power_law(-2.5, 1e10), collisions={"p_i": "1e-16 km-2 yr-1"},
+                                    numerics={"rounding": "poisson"}),
     "Poisson, counts <= 1e-6": _config(_power_law(-2.5, 1e10), collisions={"p_i": "1e-31 km-2 yr-1"},
                                        numerics={"rounding": "poisson"},
                                        breakups={"d_min": "1 m", "max_lr_fraction": 1.0}),
@@ -149,12 +151,14 @@ def test_a_body_larger_than_every_projectile_survives_whole(runs):
 def test_p_i_1e16_grinds_faster_and_does_not_depend_on_the_first_step(runs):
     """35 times the main belt's P_i: the grinding is that much faster (mass lost below the grid;
     measured 53 times), every bin's net loss per step stays below max_loss_fraction, and starting
-    with a 10 Myr step instead of the 1 yr ramp changes the mass lost by less than 10 %."""
+    with a 10 Myr step instead of the 1 yr ramp, or drawing the counts from Poisson laws, changes
+    the mass lost by less than 10 %."""
     run, spec = runs["P_i = 1e-16 km-2 yr-1"]
     ref, _ = runs["dohnanyi (reference)"]
     hard, _ = runs["P_i = 1e-16, first step 10 Myr"]
-    lost = [r.mass_flows(1)["below_grid"][-1].sum() / r.mass[1][0].sum() for r in (run, ref, hard)]
-    assert 20 * lost[1] < lost[0] < 0.5 and abs(lost[2] / lost[0] - 1) < 0.1
+    poisson, _ = runs["P_i = 1e-16, Poisson"]
+    lost = [r.mass_flows(1)["below_grid"][-1].sum() / r.mass[1][0].sum() for r in (run, ref, hard, poisson)]
+    assert 20 * lost[1] < lost[0] < 0.5 and abs(lost[2] / lost[0] - 1) < 0.1 and abs(lost[3] / lost[0] - 1) < 0.1
     assert hard.stats[1]["min_dt"] == 1e7 * YEAR and hard.stats[1]["steps"] < run.stats[1]["steps"]
     assert max(r.stats[1]["worst_accepted_loss"] for r in (run, hard)) <= spec.numerics.max_loss_fraction
 

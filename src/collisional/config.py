@@ -259,7 +259,7 @@ def _grid(g: dict, pops_raw: list, path) -> Grid:
         if ratio is not None and not 1.0 < ratio <= 100.0:
             raise ValueError(f"grid.mass_ratio must be in (1, 100], got {g['mass_ratio']!r}")
         n_bins = None if "n_bins" not in g else _int(g["n_bins"], "grid.n_bins", 3, 100000)
-        if d_max is None and n_bins is None or ratio is None and (n_bins is None or d_max is None):
+        if (d_max is None and n_bins is None) or (ratio is None and (n_bins is None or d_max is None)):
             raise ValueError("[grid] needs d_min with mass_ratio and d_max (or n_bins), or n_bins with d_max")
         return Grid.logarithmic(d_min, d_max, mass_ratio=ratio, n_bins=n_bins)
     # default: the bins of the first population given as Boulder bins
@@ -267,7 +267,8 @@ def _grid(g: dict, pops_raw: list, path) -> Grid:
         ini = p.get("initial", {})
         if "boulder_ib" in ini:
             bins = boulder.read_ib(path(ini["boulder_ib"], "initial.boulder_ib"))
-            return Grid(bins[min(_int(ini.get("index", 1), "initial.index", 1), len(bins)) - 1].diameter)
+            i = _int(ini.get("index", 1), "initial.index", 1, len(bins)) - 1
+            return Grid(bins[i].diameter)
         if "boulder_sfd" in ini:
             return Grid(boulder.read_sfd_edited(path(ini["boulder_sfd"], "initial.boulder_sfd")).diameter)
     raise ValueError("no [grid] given and no population has Boulder bins to take it from: give "

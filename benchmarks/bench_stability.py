@@ -1,0 +1,110 @@
+"""Numerical stability on hard cases (issue 12): the figures of docs/performance.md, section
+"Numerical stability on hard cases". No timings.
+
+collisional: the extreme inputs of tests/test_collisional_extremes.py (``CASES``: SFDs far from
+Dohnanyi's, empty bins, a lone 500 km body, P_i = 1e-16 km^-2 yr^-1, Poisson draws at expected
+counts <= 1e-6), each run for ``--seeds`` seeds to ``--t-end``, and a swarm too dense for the
+default dt_min (slope -6, 1.5e20 one-metre bodies; 1 Myr with dt_min = 1e-7 yr); per case the steps and rejected
+steps (range over the seeds), the worst per-step relative mass error, the worst closure of the
+booked budget at the outputs, the smallest non-zero count and the smallest step, the worst
+accepted net loss of a bin, and the fraction of the initial mass lost below the grid (mean).
+Every invariant the test asserts is asserted here too.
+
+sph-divergence: the forced divergences of tests/test_sph_solver_divergence.py in the tiny impact
+(500 target particles): a NaN in one particle's predicted position and an acceleration of 1e30
+m/s^2 in the 4th step, a runaway step (dt_min above the Courant step); per case the step that
+stopped, the time, particle, quantity and criterion of the diagnosis, and the checkpoint read back.
+
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+
+import numpy as np
+
+import collisional
+from collisional.config import load_config
+from test_collisional_extremes import CASES, _config, _one, _power_law, figures
+
+
+def collisional_cases(args):
+    print(f"t_end {args.t_end}, seeds {args.seeds}")
+    print("| case | steps | rejected | worst step mass error | budget closure | smallest count | smallest dt [yr] "
+          "| worst net loss | lost below grid |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, cfg in CASES.items():
+        cfg = copy.deepcopy(cfg)
+        cfg["run"]["t_end"] = args.t_end
+        cfg["run"]["output_every"] = args.output_every
+        rc = load_config(cfg)
+        run = collisional.evolve(rc, seeds=args.seeds, progress=False)
+        fs = [figures(_one(run, s), rc.spec) for s in run.seeds]
+        lost = np.mean([run.mass_flows(s)["below_grid"][-1].sum() / run.mass[s][0].sum() for s in run.seeds])
+        steps = [f["steps"] for f in fs]
+        rej = [f["rejected"] for f in fs]
+        print(f"| {name} | {min(steps)}-{max(steps)} | {min(rej)}-{max(rej)} | {max(f['mass_error'] for f in fs):.2g} "
+              f"| {max(f['closure'] for f in fs):.2g} | {min(f['min_count'] for f in fs):g} "
+              f"| {min(f['min_dt_yr'] for f in fs):.3g} | {max(f['worst_loss'] for f in fs):.3g} | {lost:.3g} |")
+    # a swarm too dense for the default dt_min (test_a_swarm_too_dense_...): 1 Myr, dt_min 1e-7 yr
+    cfg = _config(_power_law(-6.0, 1e20), t_end="1 Myr", numerics={"dt_min": "1e-7 yr"})
+    cfg["run"]["output_every"] = "0.5 Myr"
+    rc = load_config(cfg)
+    run = collisional.evolve(rc, seeds=args.seeds, progress=False)
+    for s in run.seeds:
+        f = figures(_one(run, s), rc.spec)
+        print(f"| slope -6, 1.5e20 one-metre bodies, 1 Myr, dt_min 1e-7 yr, seed {s} | {f['steps']} | {f['rejected']} "
+              f"| {f['mass_error']:.2g} | {f['closure']:.2g} | {f['min_count']:g} | {f['min_dt_yr']:.3g} "
+              f"| {f['worst_loss']:.3g} | {run.mass_flows(s)['below_grid'][-1].sum() / run.mass[s][0].sum():.3g} |")
+
+
+def sph_divergence(args):
+    from pathlib import Path
+
+    from sph.config import Numerics
+    from sph.fragmentation import FragmentationRun
+    from sph.integrator import SimulationError
+    from sph.snapshots import read_snapshot
+    from test_sph_solver_divergence import Inject, _config
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cases = {"NaN position, step 4": (_config(), [Inject("nan")]), "1e30 m/s^2, step 4": (_config(), [Inject("kick")]),
+             "dt_min 0.05 s": (_config(numerics=Numerics(dt_min=0.05, dt_max=0.1), output_times=()), [])}
+    print("| case | steps accepted | t [s] | particle | quantity | criterion | checkpoint t [s], finite |")
+    print("|---|---|---|---|---|---|---|")
+    for name, (cfg, hooks) in cases.items():
+        path = out / (name.split(",")[0].replace(" ", "_").replace("/", "") + ".h5")
+        for f in out.glob(path.stem + "*"):
+            if f.is_file():
+                f.unlink()
+        r = FragmentationRun(cfg, snapshot_path=path, accelerations=hooks)
+        try:
+            r.run(progress=False)
+            raise AssertionError(f"{name}: the run did not stop")
+        except SimulationError as e:
+            ck = path.with_name(f"{path.stem}.checkpoint.h5")
+            back = read_snapshot(ck) if ck.is_file() else None
+            ok = back is not None and all(np.all(np.isfinite(a)) for a in (back.state.x, back.state.v, back.state.u))
+            cell = f"{back.time:.4g}, {ok}" if back is not None else "none"
+            print(f"| {name} | {r.solver.step_count} | {e.t:.4g} | {e.particle} | {e.quantity} | {e.criterion} | {cell} |")
+            print(f"|   | {e} |||||")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("collisional")
+    c.add_argument("--t-end", default="4 Gyr")
+    c.add_argument("--output-every", default="500 Myr")
+    c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    d = sub.add_parser("sph-divergence")
+    d.add_argument("--out", default="/tmp/bench_stability_sph")
+    args = ap.parse_args()
+    {"collisional": collisional_cases, "sph-divergence": sph_divergence}[args.what](args)
+
+
+if __name__ == "__main__":
+    main()
