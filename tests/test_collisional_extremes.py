@@ -14,7 +14,7 @@ import pytest
 import collisional
 from collisional.bins import Grid
 from collisional.config import load_config
-from collisional.evolution import YEAR, Engine
+from collisional.evolution import YEAR, Engine, _step_rates
 
 GRID = {"d_min": "1 m", "d_max": "30 km", "mass_ratio": 2.0}     # 46 bins
 
@@ -57,7 +57,7 @@ def _lone_giant():
     return {"number": [float(v) for v in n]}
 
 
-#: name -> (config, what the case checks beyond the invariants)
+#: name -> config (500 Myr, one seed)
 CASES = {
     "dohnanyi (reference)": _config(_power_law(-2.5, 1e10)),
     "steep, slope -4.5": _config(_power_law(-4.5, 1e14)),
@@ -165,7 +165,7 @@ def test_p_i_1e16_grinds_faster_and_does_not_depend_on_the_first_step(runs):
 
 def test_a_swarm_too_dense_for_dt_min_stops_with_a_diagnosis_and_runs_with_a_smaller_one():
     """Slope -6 with 1.5e20 one-metre bodies: the tail below the grid (slope limited to -4) erodes
-    the smallest bin by 20 % in 4e-4 yr. With the default dt_min = 1e-3 yr the run stops at t = 0
+    the smallest bin by 20 % in 1e-3 yr. With the default dt_min = 1e-3 yr the run stops at t = 0
     with a one-line diagnosis; with dt_min = 1e-7 yr it runs, the budget exact."""
     cfg = _config(_power_law(-6.0, 1e20), t_end="1 Myr")
     cfg["run"]["output_every"] = "0.5 Myr"
@@ -187,7 +187,6 @@ def test_poisson_rounding_of_counts_below_1e6():
     cfg = load_config(CASES["Poisson, counts <= 1e-6"])
     e = Engine(cfg.spec)
     pt = e.outcomes()
-    from collisional.evolution import _step_rates
     N = np.stack([p.number for p in cfg.spec.populations])
     m = pt.tp.size
     rate, phi, active = np.zeros(m), np.zeros(m), np.zeros(m, np.int64)
@@ -196,8 +195,7 @@ def test_poisson_rounding_of_counts_below_1e6():
                      np.concatenate((e.tail_counts(N)[0], N), axis=1), e.ln_mass_ratio, e.lnr, rate, phi, *acc, active)
     expected = rate * cfg.spec.numerics.dt_max
     assert na > 500 and 1e-9 < expected.max() <= 1e-6
-    runs = [collisional.evolve(cfg.spec, seeds=list(range(1, 6)), progress=False)]
-    run = runs[0]
+    run = collisional.evolve(cfg.spec, seeds=list(range(1, 6)), progress=False)
     for s in run.seeds:
         figures(_one(run, s), cfg.spec)
         drawn = run.breakups(s)["count"].sum()            # every pair is listed (d_min 1 m, max_lr 1)
