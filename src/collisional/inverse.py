@@ -860,12 +860,6 @@ def plot_inversion(result: InversionResult, path: Path, *, top: int = 3) -> Path
     ax.legend(fontsize=7, loc="lower left")
     ax.grid(True, which="both", alpha=0.2)
     fig.tight_layout()
-    from breakups.atomic import atomic_path
+    from breakups.atomic import save_figure
 
-    path = Path(path)
-    try:
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return path
+    return save_figure(fig, path)

@@ -109,8 +109,6 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    from breakups.atomic import atomic_path
-
     fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2), dpi=120, sharey=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     libraries = list(dict.fromkeys(r.library for r in rows))
@@ -142,10 +140,6 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     axes[1].xaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
     axes[0].legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    path = Path(path)
-    try:
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return path
+    from breakups.atomic import save_figure
+
+    return save_figure(fig, path)

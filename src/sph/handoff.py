@@ -47,6 +47,8 @@ G_SI = 6.674e-11
 BASALT_U_CV = 1.82e7
 #: Contact rules: which overlapping pairs merge (at the hand-off and in the N-body phase).
 CONTACT_RULES = ("bound", "overlap", "mutual", "approaching")
+#: Their codes in the numba kernels (here and in :mod:`sph.nbody`).
+RULE_CODES = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}
 
 
 class HandoffWarning(UserWarning):
@@ -456,8 +458,7 @@ def contact_pairs(bodies: Bodies, rule: str = "mutual", G: float = G_SI, *,
     if active.shape != (len(bodies),):
         raise ValueError(f"active must hold one bool per body ({len(bodies)}), got shape {active.shape}")
     big = 4.0 * float(np.median(bodies.r))
-    code = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}[rule]
-    return _contact_edges(bodies.x, bodies.v, bodies.m, bodies.r, big, code, float(G), active)
+    return _contact_edges(bodies.x, bodies.v, bodies.m, bodies.r, big, RULE_CODES[rule], float(G), active)
 
 
 def merge_contacts(bodies: Bodies, rule: str = "mutual", G: float = G_SI,

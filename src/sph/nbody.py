@@ -88,7 +88,7 @@ import rebound
 from numba import njit, prange
 
 from fits.units import in_range, positive
-from sph.handoff import CONTACT_RULES, G_SI, Bodies, contact_pairs
+from sph.handoff import CONTACT_RULES, G_SI, RULE_CODES, Bodies, contact_pairs
 
 # Layout of struct reb_particle in REBOUND 5.2 (14 doubles): x y z vx vy vz ax ay az m r name ap sim.
 _PSIZE = ctypes.sizeof(rebound.Particle) // 8
@@ -101,7 +101,6 @@ if ctypes.sizeof(rebound.Particle) % 8 or _COL != {"x": 0, "vx": 3, "m": 9, "r":
 
 CHECKPOINT_FORMAT = "asteroid-breakups reaccumulation checkpoint"
 COLLISION_MODELS = ("merge", "merge_or_bounce")
-_RULE_CODE = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}  # as in sph.handoff
 
 
 @dataclass(frozen=True)
@@ -720,7 +719,7 @@ class Reaccumulation:
             ia, ib = index[a], index[b]
             ok = (ia >= 0) & (ib >= 0) & (a != b)
             keep = np.zeros(a.size, np.bool_)
-            keep[ok] = _exempt_pass(ia[ok], ib[ok], x, v, m, rt, self.settings.G, _RULE_CODE[self._rule],
+            keep[ok] = _exempt_pass(ia[ok], ib[ok], x, v, m, rt, self.settings.G, RULE_CODES[self._rule],
                                     self.settings.step_at(self.t), rc)
             a, b, key = a[keep], b[keep], key[keep]
         self._exempt, self._exempt_key = (a, b), key
