@@ -8,6 +8,7 @@
     python benchmarks/bench_fragments.py coarse --states FINE.h5 --cell 374 --out-state COARSE.h5
     python benchmarks/bench_fragments.py states --states A.h5 [B.h5 ...]
     python benchmarks/bench_fragments.py collisions [--states STATE PREVIOUS] [--models RULE/MODEL,...]
+    python benchmarks/bench_fragments.py origins [--runs DIR ...] [--states T0 HANDOFF CATALOG ...]
     python benchmarks/bench_fragments.py contact [--legacy] [--target ours|opensph]
         [--impactor ours|opensph] [--spacing A] [--offset X,Y,Z] [--rotation-seed N]
 
@@ -27,7 +28,13 @@ snapshot, the target's damage, the energy partition, the slow mass and where the
 energy sits. ``collisions``: one hand-off state (default OpenSPH's at 10.4 s) through our hand-off
 and N-body code (fast preset) under each contact rule / collision model pair (default
 mutual/merge, mutual/merge_or_bounce, bound/merge, approaching/merge, approaching/merge_or_bounce),
-next to OpenSPH's own N-body on its state. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+next to OpenSPH's own N-body on its state. ``origins``: where the catalog's bodies started: for
+runs of ``breakups impact`` (``--runs``; the t = 0 state rebuilt from the run's config.toml) or
+for triples of t = 0 state, hand-off state and catalog (``--states``), the largest bodies' initial
+positions, and per zone of the target (core r0 < 0.7 R; outer shell split by the angle from the
+impact point: impact cap < 60 deg, belt, antipodal cap > 120 deg) the mass that ends in the largest
+remnant, in other bodies of >= 8 particles and as single spheres, with the zone's speed quantiles
+and its speed dispersion about the zone's mean velocity at the hand-off. ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -378,11 +385,79 @@ def cmd_coarse(args):
     print(f"{args.states[0]}: {st.n} particles -> {n} in {args.out_state}")
 
 
+def _origins_of_run(run):
+    """(x0, hand-off state, catalog path) of a ``breakups impact`` directory."""
+    from sph.fragmentation import prepare
+    from sph.pipeline import ImpactConfig
+    from sph.snapshots import read_snapshot
+
+    run = Path(run)
+    x0 = prepare(ImpactConfig.from_toml(run / "config.toml").fragmentation)[0].x
+    return x0, read_snapshot(run / "impact.h5", groups=False).state, run / "catalog.h5"
+
+
+def cmd_origins(args):
+    """Initial positions of the catalog's bodies and, per zone of the target, where its mass ends
+    (the module docstring lists the zones)."""
+    import h5py
+
+    from sph.snapshots import read_snapshot
+
+    if len(args.states) % 3:
+        sys.exit("bench_fragments origins: --states takes triples T0 HANDOFF CATALOG")
+    cases = [(str(r), *_origins_of_run(r)) for r in args.runs]
+    for k in range(0, len(args.states), 3):
+        t0, end, cat = args.states[k:k + 3]
+        cases.append((end, read_snapshot(data(t0), groups=False).state.x, read_snapshot(data(end), groups=False).state,
+                      Path(cat)))
+    for label, x0, st, cat in cases:
+        with h5py.File(cat, "r") as c:
+            frag, mass = c["particles/fragment"][:], c["fragments/mass"][:]
+        if not len(frag) == len(x0) == st.n:
+            sys.exit(f"bench_fragments origins: {label}: {len(x0)} particles at t = 0, {st.n} at the hand-off, "
+                     f"{len(frag)} in {cat}")
+        tgt = st.body == 0
+        centre = (st.m[tgt, None] * x0[tgt]).sum(0) / st.m[tgt].sum()
+        imp = (st.m[~tgt, None] * x0[~tgt]).sum(0) / st.m[~tgt].sum() - centre
+        rel = x0 - centre
+        r0 = np.linalg.norm(rel, axis=1)
+        R = r0[tgt].max()
+        cos = rel @ (imp / np.linalg.norm(imp)) / np.maximum(r0, 1e-9)
+        vcm = (st.m[tgt, None] * st.v[tgt]).sum(0) / st.m[tgt].sum()
+        counts = np.bincount(frag, minlength=len(mass))
+        lr = int(np.argmax(mass))
+        print(f"{label}: {st.n} particles, R = {R / 1e3:.2f} km; largest bodies (fraction of the total mass, "
+              f"particles, initial centre r0/R and angle from the impact point, r0/R range):")
+        for b in np.argsort(-mass)[:4]:
+            sel = frag == b
+            c = rel[sel].mean(0)
+            ang = np.degrees(np.arccos(np.clip(c @ imp / (np.linalg.norm(c) * np.linalg.norm(imp)), -1, 1)))
+            print(f"    {mass[b] / mass.sum():.4f} {sel.sum():6d}  {np.linalg.norm(c) / R:.2f} at {ang:5.1f} deg  "
+                  f"{r0[sel].min() / R:.2f}-{r0[sel].max() / R:.2f}")
+        zones = {"core r0 < 0.7 R": tgt & (r0 < 0.7 * R),
+                 "impact cap < 60 deg": tgt & (r0 >= 0.7 * R) & (cos > 0.5),
+                 "belt 60-120 deg": tgt & (r0 >= 0.7 * R) & (np.abs(cos) <= 0.5),
+                 "antipodal cap > 120 deg": tgt & (r0 >= 0.7 * R) & (cos < -0.5)}
+        print(f"    {'zone':24s} {'mass':>5s} {'in LR':>6s} {'>=8':>6s} {'single':>6s} "
+              f"{'speed 25/50/75 [m/s]':>20s} {'dispersion':>10s}")
+        for name, sel in zones.items():
+            w = st.m[sel]
+            fr = frag[sel]
+            v = st.v[sel] - vcm
+            speed = np.linalg.norm(v, axis=1)
+            disp = np.sqrt((w * ((v - (w[:, None] * v).sum(0) / w.sum()) ** 2).sum(1)).sum() / w.sum())
+            share = lambda k: float(w[k].sum() / w.sum())  # noqa: E731
+            print(f"    {name:24s} {w.sum() / st.m[tgt].sum():5.3f} {share(fr == lr):6.3f} "
+                  f"{share((counts[fr] >= 8) & (fr != lr)):6.3f} {share(counts[fr] == 1):6.3f} "
+                  f"{' '.join(f'{q:6.1f}' for q in np.percentile(speed, [25, 50, 75]))} {disp:10.1f}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("command", choices=("window", "chain", "own", "compare", "contact", "groups", "coarse",
-                                       "states", "collisions"))
+                                       "states", "collisions", "origins"))
     p.add_argument("--states", nargs="+", default=[], metavar="H5", help="snapshots for groups / coarse, START END of window")
+    p.add_argument("--runs", nargs="+", default=[], metavar="DIR", help="breakups impact directories of origins")
     p.add_argument("--cell", type=float, default=374.0, help="cell size of coarse [m]")
     p.add_argument("--out-state", default="coarse.h5", help="output snapshot of coarse")
     p.add_argument("--legacy", action="store_true", help="the previous rheology defaults")
@@ -403,7 +478,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     {"window": cmd_window, "chain": cmd_chain, "own": cmd_own, "compare": cmd_compare,
      "contact": cmd_contact, "groups": cmd_groups, "coarse": cmd_coarse,
-     "states": cmd_states, "collisions": cmd_collisions}[args.command](args)
+     "states": cmd_states, "collisions": cmd_collisions, "origins": cmd_origins}[args.command](args)
 
 
 if __name__ == "__main__":

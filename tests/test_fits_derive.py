@@ -123,3 +123,29 @@ def test_fig4_plot_of_a_summary_and_its_distance_to_digitised_points(tmp_path):
     assert plot_summary(path, tmp_path / "plain.png") == {}
     assert fig4_distance([1.0, 10.0], [0.5, 0.1], [1.0, 10.0], [0.5, 0.1]) == 0.0
     assert fig4_distance([1.0], [-3.0], [10.0, 100.0], [-3.0, -3.0], log_y=False) == pytest.approx(1.0)
+
+
+def test_durda_match_takes_the_nearest_angle_then_the_nearest_q_ratio():
+    """Fig. 1's comparison: the Durda et al. (2007) run at the nearest impact angle whose
+    Q/Q*_D (Eq. 14, Benz & Asphaug 1999 at its 100 km target) is nearest in log10, then in speed."""
+    from types import SimpleNamespace
+
+    from fits.derive import durda_match
+    from fits.energy import impact_energy, qd_star
+
+    D = 100e3
+    q_star = qd_star(D)
+
+    def run(name, ratio, v, phi):  # a projectile giving Q/Q*_D = ratio at v
+        d = D * (2.0 * ratio * q_star / v ** 2) ** (1.0 / 3.0)
+        return SimpleNamespace(name=name, d_target=D, d_proj=d, v_imp=v, phi=phi, sfd=None)
+
+    library = [run("a", 0.5, 5e3, 45.0), run("b", 2.0, 5e3, 45.0), run("c", 1.6, 3e3, 45.0),
+               run("d", 1.6, 5e3, 30.0)]
+    best, q = durda_match(1.63, 5e3, 45.0, library)
+    assert best.name == "c" and q == pytest.approx(1.6, rel=1e-9)  # Q/Q*_D before speed
+    assert durda_match(1.63, 5e3, 31.0, library)[0].name == "d"          # angle first
+    same_q = [run("slow", 1.6, 5e3, 45.0), run("fast", 1.6, 7e3, 45.0)]
+    assert durda_match(1.6, 6.5e3, 45.0, same_q)[0].name == "fast"      # equal Q/Q*_D: speed decides
+    assert durda_match(0.6, 3e3, 45.0, library)[0].name == "a"
+    assert impact_energy(D, best.d_proj, best.v_imp) / q_star == pytest.approx(q)

@@ -48,3 +48,31 @@ def test_energy_error_is_small_and_shrinks_with_the_step(default_run):
     Hf = fine.history
     Ef = Hf["kinetic_energy"] + Hf["internal_energy"]
     assert np.abs(Ef - Ef[0]).max() / Ef[0] < err / 2.0
+
+
+def test_small_runs_step_on_one_thread_with_the_same_result(monkeypatch):
+    """Below SERIAL_BELOW particles a step runs on one numba thread (sph.integrator) and gives the
+    state the threaded kernels give; the caller's thread count is restored after each step."""
+    import numba
+
+    import sph.integrator as integrator
+
+    def run(serial_below):
+        monkeypatch.setattr(integrator, "SERIAL_BELOW", serial_below)
+        cfg = FragmentationConfig(scene=Scene(D_pb=1000.0, d_proj=500.0, v_imp=1000.0, phi=30.0,
+                                              n_target=500, n_impactor=150))
+        state, flaws, _ = prepare(cfg)
+        s = Solver(state, cfg.material, cfg.physics, cfg.numerics, flaws=flaws)
+        seen = []
+        for _ in range(30):
+            s.step()
+            seen.append(numba.get_num_threads())
+        return s.state(), seen
+
+    threads = numba.get_num_threads()
+    one, seen = run(10_000)
+    assert seen == [threads] * 30
+    both, _ = run(0)
+    for name in ("x", "v", "rho", "u", "h", "S", "damage"):
+        np.testing.assert_allclose(getattr(one, name), getattr(both, name), rtol=1e-12, atol=1e-300,
+                                   err_msg=name)

@@ -227,6 +227,32 @@ def test_second_invocation_does_no_work(local_sweep, monkeypatch, capsys):
     assert all(info(out, n)["status"] == "done" for n in NAMES)
 
 
+def test_sweep_draws_the_papers_figures(local_sweep, shared_data, capsys):
+    """After the runs: fig4.png and one fig1 per angle; --plot-only redraws them with the paper's
+    digitised points and the Durda et al. (2007) SFDs of the reference data."""
+    from breakups.cli import main
+    from fits.derive import grid_sfds, plot_grid_sfds
+
+    _, out, _ = local_sweep
+    for name in ("fig4.png", "fig1_phi30.png", "fig1_phi45.png"):
+        assert (out / name).stat().st_size > 10_000
+    runs = grid_sfds(out, phi=45)
+    assert [r["name"] for r in runs] == [NAMES[1], NAMES[3]] or [r["name"] for r in runs] == [NAMES[1]]
+    for r in runs:  # N(>=D) of the catalog, largest body first
+        assert r["number"][0] == 1 and np.all(np.diff(r["diameter"]) <= 0) and r["number"][-1] == r["n_fragments"]
+    with pytest.raises(ValueError, match="no finished run at phi = 60"):
+        plot_grid_sfds(out, out / "x.png", phi=60)
+    reference = shared_data("durda2007_sfd/Basalt_5_45_2.2.sfd").parents[1]
+    shared_data("sevecek2017_Fig4_Mlr.dat")
+    stamp = (out / "summary.csv").stat().st_mtime_ns
+    assert main(["sweep", "-o", str(out), "--plot-only", "--reference-data", str(reference)]) == 0
+    printed = capsys.readouterr().out
+    assert "distance of our m_lr to the paper's digitised points" in printed and "fig1_phi45.png" in printed
+    assert (out / "summary.csv").stat().st_mtime_ns == stamp  # nothing run, nothing rewritten
+    assert main(["sweep", "-o", str(out / "none"), "--plot-only"]) == 2
+    assert "not a sweep directory" in capsys.readouterr().err
+
+
 # ---------------------------------------------------------------------------------------------
 # dask.distributed
 

@@ -214,3 +214,92 @@ def fig4_distance(x, y, px, py, *, log_y=True) -> float:
     b = np.column_stack([np.log10(px), f(py)])
     nearest = np.min(np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2), axis=1)
     return float(np.sqrt(np.mean(nearest ** 2)))
+
+
+def grid_sfds(directory, *, phi=None) -> list[dict]:
+    """The fragment SFDs of a sweep's finished runs: per run of ``DIR/summary.csv`` (at impact
+    angle ``phi`` [deg] if given) its row and ``diameter`` [m] / ``number`` (cumulative N(>=D),
+    from the run's ``catalog.h5``, schema in docs/catalog.md)."""
+    import h5py
+
+    from breakups.summary import read_summary
+
+    directory = Path(directory)
+    s = read_summary(directory / "summary.csv")
+    done = s["status"] == "done"
+    if phi is not None:
+        done &= np.isclose(s["phi"], float(to_si(phi, "deg", "phi")))
+    runs = []
+    for k in np.flatnonzero(done):
+        with h5py.File(directory / "runs" / s["name"][k] / "catalog.h5", "r") as f:
+            d = np.sort(f["fragments/diameter"][:])[::-1]
+        runs.append({**{c: s[c][k] for c in s}, "diameter": d, "number": np.arange(1, d.size + 1)})
+    return runs
+
+
+def durda_match(q_ratio, v_imp, phi, library, *, law="benz_asphaug_1999"):
+    """The run of a Durda et al. (2007) library (runs with ``sfd``, ``d_target``, ``d_proj``,
+    ``v_imp``, ``phi``; :func:`collisional.family_data.load_sfd_library`) to compare with a
+    breakup of Q/Q*_D = ``q_ratio`` at ``v_imp`` [m/s] and ``phi`` [deg], as the paper's Fig. 1
+    does: among the runs at the nearest impact angle, the one nearest in log10 Q/Q*_D (Eq. 14 and
+    ``law`` at the run's target size), then in speed. Returns (run, its Q/Q*_D)."""
+    from fits.energy import impact_energy, qd_star
+
+    runs = list(library)
+    angle = min(abs(r.phi - phi) for r in runs)
+    runs = [r for r in runs if abs(r.phi - phi) == angle]
+    q = [impact_energy(r.d_target, r.d_proj, r.v_imp) / qd_star(r.d_target, law) for r in runs]
+    key = [(round(abs(float(np.log10(qi / q_ratio))), 9), abs(r.v_imp - v_imp)) for r, qi in zip(runs, q)]
+    best = min(range(len(runs)), key=key.__getitem__)
+    return runs[best], q[best]
+
+
+def plot_grid_sfds(directory, path, durda=None, *, phi=45.0, d_scale=10.0, law="benz_asphaug_1999") -> list[dict]:
+    """Fig. 1-like panels of a sweep: the cumulative SFDs N(>=D) of its finished runs at impact
+    angle ``phi``, one panel per projectile size (increasing downwards), coloured by speed; with
+    ``durda`` (an SFD library of the Durda et al. 2007 100 km runs) each run's :func:`durda_match`
+    drawn dashed with its diameters divided by ``d_scale``. Writes a PNG to ``path``; returns one
+    dict per run (name, q_ratio, and the matched Durda run and its Q/Q*_D)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import breakups
+    from breakups.atomic import save_figure
+    from fits.energy import impact_energy, qd_star
+
+    runs = grid_sfds(directory, phi=phi)
+    if not runs:
+        raise ValueError(f"{Path(directory) / 'summary.csv'}: no finished run at phi = {phi} deg")
+    sizes = np.unique([r["d_proj"] for r in runs])
+    speeds = np.unique([r["v_imp"] for r in runs])
+    colours = dict(zip(speeds, plt.cm.viridis(np.linspace(0, 0.9, len(speeds)))))
+    fig, axes = plt.subplots(len(sizes), 1, figsize=(5.5, 2.2 * len(sizes) + 0.8), sharex=True, squeeze=False)
+    matches = []
+    for ax, d in zip(axes[:, 0], sizes):
+        for r in (r for r in runs if r["d_proj"] == d):
+            q = impact_energy(r["d_pb"], r["d_proj"], r["v_imp"]) / qd_star(r["d_pb"], law)
+            c = colours[r["v_imp"]]
+            ax.step(r["diameter"] / 1e3, r["number"], where="post", color=c, lw=1.0,
+                    label=f"{r['v_imp'] / 1e3:g} km/s, Q/Q*_D = {q:.2g}")
+            match = {"name": r["name"], "q_ratio": q}
+            if durda is not None:
+                run, qd = durda_match(q, r["v_imp"], r["phi"], durda, law=law)
+                sfd = run.sfd
+                ax.step(sfd.diameter / d_scale / 1e3, sfd.number, where="post", color=c, lw=0.8, ls="--",
+                        label=f"{run.name}, Q/Q*_D = {qd:.2g}")
+                match.update(durda=run.name, durda_q_ratio=qd)
+            matches.append(match)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylabel("N(>D)")
+        ax.set_title(f"d_proj = {d / 1e3:.3g} km", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6, loc="upper right")
+    axes[-1, 0].set_xlabel("D [km]")
+    note = f"\ndashed: Durda et al. (2007) runs at the nearest Q/Q*_D, D / {d_scale:g}" if durda is not None else ""
+    fig.suptitle(f"{Path(directory).name}: phi = {phi:g} deg (breakups {breakups.__version__}){note}", fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, path)
+    return matches

@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -270,6 +271,12 @@ def _conserved(x, v, m, u):
 _STATE = ("x", "v", "rho", "u", "h", "S", "cbrt")
 _DERIV = ("acc", "drho", "du", "dh", "dS", "dcbrt")
 _DERIV_OF = {"x": "acc", "rho": "drho", "u": "du", "h": "dh", "S": "dS", "cbrt": "dcbrt"}
+
+
+#: particle count below which :meth:`Solver.step` uses one numba thread. Measured on the 2-core
+#: machine under load (docs/performance.md): one thread took 0.59x, 0.78x and 0.59x the step
+#: time of two at 638, 2282 and 5500 particles.
+SERIAL_BELOW = 2_000
 
 
 class Solver:
@@ -539,7 +546,20 @@ class Solver:
         return self._next[0]
 
     def step(self, dt_limit: float | None = None) -> StepInfo:
-        """Advance by one step (no longer than ``dt_limit``); returns what limited it."""
+        """Advance by one step (no longer than ``dt_limit``); returns what limited it.
+
+        Below ``SERIAL_BELOW`` particles the step runs its kernels on one numba thread: there the
+        wake-up of the worker threads costs more than the work it shares."""
+        if self.n >= SERIAL_BELOW or numba.get_num_threads() == 1:
+            return self._step(dt_limit)
+        before = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            return self._step(dt_limit)
+        finally:
+            numba.set_num_threads(before)
+
+    def _step(self, dt_limit):
         num = self.numerics
         dt, crit, part = self._next
         if dt_limit is not None and dt_limit < dt * (1.0 + 1e-6):

@@ -18,6 +18,13 @@ v = 3-7 km/s, phi = 15-75 deg); a GRID file then gives only [run]. Each run gets
 DIR/runs/<name>/ as ``breakups impact`` writes it; DIR/summary.csv holds one row per run
 (rewritten after every finished run); ``--resume`` skips finished runs, continues interrupted
 ones from their checkpoints and retries failed ones.
+
+After the runs, the figures of the paper are drawn from the finished ones: DIR/fig4.png (M_lr,
+M_lf and q against Q_eff/Q*_D, ``fits.derive.plot_summary``) and DIR/fig1_phi<angle>.png per
+impact angle (the SFDs per projectile size, ``fits.derive.plot_grid_sfds``). ``--reference-data
+FOLDER`` overplots the paper's digitised Fig. 4 points (FOLDER/sevecek2017_Fig4_*.dat) and the
+Durda et al. (2007) SFDs (FOLDER/durda2007_sfd/*.sfd) where the folder holds them;
+``--plot-only`` redraws the figures of an existing sweep in DIR without running anything.
 """
 from __future__ import annotations
 
@@ -36,12 +43,58 @@ def register(subparsers) -> None:
     p.add_argument("--resume", action="store_true", help="continue the sweep in DIR (finished runs are skipped)")
     p.add_argument("--paper-grid", action="store_true", help="the paper's 125 scenes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--plot-only", action="store_true", help="only redraw the figures of the sweep in DIR")
+    p.add_argument("--reference-data", metavar="FOLDER",
+                   help="folder with sevecek2017_Fig4_*.dat and durda2007_sfd/ to overplot")
     p.set_defaults(func=run)
+
+
+def plot(directory, reference=None) -> list:
+    """Draw DIR/fig4.png and DIR/fig1_phi<angle>.png of a sweep's finished runs; returns the paths."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from breakups.summary import read_summary
+    from fits.derive import plot_grid_sfds, plot_summary
+
+    directory = Path(directory)
+    summary = directory / "summary.csv"
+    if not summary.is_file():
+        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    s = read_summary(summary)
+    done = s["status"] == "done"
+    if not done.any():
+        print(f"no finished run in {summary}: no figures drawn")
+        return []
+    digitised = durda = None
+    if reference is not None:
+        reference = Path(reference)
+        if not reference.is_dir():
+            raise FileNotFoundError(f"--reference-data: folder {reference} does not exist")
+        if (reference / "sevecek2017_Fig4_Mlr.dat").is_file():
+            digitised = reference
+        if (reference / "durda2007_sfd").is_dir():
+            from collisional.family_data import load_sfd_library
+
+            durda = load_sfd_library(reference / "durda2007_sfd")
+    paths = [directory / "fig4.png"]
+    distances = plot_summary(summary, paths[0], digitised=digitised)
+    for name, value in distances.items():
+        print(f"fig4: distance of our {name} to the paper's digitised points: {value:.3f}")
+    for phi in np.unique(s["phi"][done]):
+        paths.append(directory / f"fig1_phi{phi:g}.png")
+        plot_grid_sfds(directory, paths[-1], durda, phi=phi)
+    print("figures: " + ", ".join(str(p) for p in paths))
+    return paths
 
 
 def run(args) -> int:
     from sph.sweep import SweepGrid, sweep
 
+    if args.plot_only:
+        plot(args.out, args.reference_data)
+        return 0
     if args.grid is None and not args.paper_grid:
         raise ValueError("give a grid file or --paper-grid")
     grid = SweepGrid.from_toml(args.grid, paper_grid=args.paper_grid) if args.grid else SweepGrid.paper()
@@ -52,4 +105,5 @@ def run(args) -> int:
           f"{len(failed)} failed -> {result.directory / 'summary.csv'}")
     for r in failed:
         print(f"  {r['name']}: {r['diagnosis']}")
+    plot(result.directory, args.reference_data)
     return 1 if failed else 0
