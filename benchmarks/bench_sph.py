@@ -6,6 +6,7 @@
     PYTHONPATH=src python benchmarks/bench_sph.py sedov   [--sizes 3000 10000 30000]
     PYTHONPATH=src python benchmarks/bench_sph.py impact  [--n 10000] [--t-end 10] [--out /tmp/bench_sph_impact]
     PYTHONPATH=src python benchmarks/bench_sph.py loosen  [--n 10000] [--t-end 1]
+    PYTHONPATH=src python benchmarks/bench_sph.py threads [--sizes 500 2000 5000]
 
 rate: derivative evaluations on the 10 km impact scene (10 km basalt target, 1 km
   impactor, 5 km/s, 45 deg; evaluated after 20 steps, so stresses, damage and AV are
@@ -23,6 +24,9 @@ impact: the full 10 km impact at N target particles to t_end (resumable: re-run 
   step over time, energy error, damage.
 loosen: the same impact to t_end at the default and at loosened step criteria (larger
   derivative factor and floors): steps, energy error, damage pattern.
+threads: per-step wall time of the conservation test's two-sphere collision (D = 1 km,
+  d = 0.5 km, 1 km/s, 30 deg; N target particles) with 1 and 2 numba threads, alternating in
+  one process (the SERIAL_BELOW fallback switched off): what sph.integrator.SERIAL_BELOW rests on.
 Timings on a shared machine are contended: the best of --repeat is printed.
 """
 from __future__ import annotations
@@ -217,9 +221,34 @@ def cmd_loosen(args):
         print(damage_profile(state))
 
 
+def cmd_threads(args):
+    import sph.integrator as integrator
+
+    integrator.SERIAL_BELOW = 0
+    print(f"{'N':>6s} {'1 thread min / median [ms]':>28s} {'2 threads min / median [ms]':>28s}")
+    for n in args.sizes:
+        cfg = FragmentationConfig(scene=Scene(D_pb=1000.0, d_proj=500.0, v_imp=1000.0, phi=30.0, n_target=n,
+                                              n_impactor=max(150, n // 10)))
+        state, flaws, _ = prepare(cfg)
+        s = integrator.Solver(state, cfg.material, cfg.physics, cfg.numerics, flaws=flaws)
+        for _ in range(5):
+            s.step()
+        times = {1: [], 2: []}
+        for _ in range(max(args.repeat, 8)):
+            for th in (1, 2):
+                numba.set_num_threads(th)
+                t0 = time.perf_counter()
+                for _ in range(10):
+                    s.step()
+                times[th].append((time.perf_counter() - t0) / 10 * 1e3)
+        numba.set_num_threads(2)
+        print(f"{s.n:6d} {min(times[1]):13.2f} / {np.median(times[1]):8.2f} {min(times[2]):14.2f} / "
+              f"{np.median(times[2]):8.2f}")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=("rate", "fastmath", "scaling", "sedov", "impact", "loosen"))
+    p.add_argument("what", choices=("rate", "fastmath", "scaling", "sedov", "impact", "loosen", "threads"))
     p.add_argument("--sizes", type=int, nargs="+")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--n", type=int, default=10_000)
@@ -227,13 +256,14 @@ def main(argv=None):
     p.add_argument("--out", default="/tmp/bench_sph_impact")
     args = p.parse_args(argv)
     defaults = {"rate": [10_000, 100_000], "fastmath": [100_000],
-                "scaling": [1000, 3000, 10_000, 30_000, 100_000], "sedov": [3000, 10_000, 30_000]}
+                "scaling": [1000, 3000, 10_000, 30_000, 100_000], "sedov": [3000, 10_000, 30_000],
+                "threads": [500, 2000, 5000]}
     if args.sizes is None:
         args.sizes = defaults.get(args.what, [])
     if args.what == "loosen" and "--t-end" not in (argv or sys.argv):
         args.t_end = 1.0
     {"rate": cmd_rate, "fastmath": cmd_fastmath, "scaling": cmd_scaling, "sedov": cmd_sedov,
-     "impact": cmd_impact, "loosen": cmd_loosen}[args.what](args)
+     "impact": cmd_impact, "loosen": cmd_loosen, "threads": cmd_threads}[args.what](args)
 
 
 if __name__ == "__main__":
