@@ -33,9 +33,11 @@ def write_summary(path, rows, header=()) -> None:
 
 def read_summary(path) -> dict:
     """Read a summary.csv: {column: array} (floats; name, status, diagnosis as str; n_fragments int)."""
+    from breakups.inputs import read_text
+
     path = Path(path)
-    with open(path, newline="") as fh:
-        lines = [line for line in fh if not line.startswith("#")]
+    lines = [line for line in read_text(path, "a sweep summary.csv").splitlines(keepends=True)
+             if not line.startswith("#")]
     reader = csv.reader(lines)
     try:
         head = [h.split(" [")[0] for h in next(reader)]

@@ -14,8 +14,9 @@ COMMENT_PREFIXES = ("#", "/*")
 def data_lines(path) -> Iterator[tuple[int, str]]:
     """Yield ``(line number, stripped text)`` of the data lines of a text table (1-based numbers,
     for error messages that point at the offending row)."""
-    with Path(path).open() as fh:
-        for lineno, line in enumerate(fh, 1):
-            text = line.strip()
-            if text and not text.startswith(COMMENT_PREFIXES):
-                yield lineno, text
+    from breakups.inputs import read_text
+
+    for lineno, line in enumerate(read_text(path, "a text table").splitlines(), 1):
+        text = line.strip()
+        if text and not text.startswith(COMMENT_PREFIXES):
+            yield lineno, text

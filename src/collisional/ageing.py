@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from breakups.inputs import read_text
 from collisional.bins import sphere_diameter, sphere_mass
 from collisional.family import SyntheticFamily
 from fits.units import in_range, positive, to_si
@@ -77,7 +78,7 @@ def _background(background, base_dir):
         path = Path(background)
         if not path.is_file():
             raise FileNotFoundError(f"background config {str(path)!r} does not exist")
-        return tomllib.loads(path.read_text()), path.resolve().parent
+        return tomllib.loads(read_text(path, "a TOML background configuration")), path.resolve().parent
     if isinstance(background, dict):
         return copy.deepcopy(background), Path(base_dir) if base_dir is not None else Path.cwd()
     raise ValueError(f"background must be a TOML path or a dict, got {type(background).__name__}")

@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from breakups.inputs import read_text
+
 YEAR = 365.25 * 86400.0          #: Julian year [s] (the Boulder code's YEAR = 31557600 s)
 KM = 1e3
 
@@ -45,7 +47,7 @@ def _data_lines(path) -> list[tuple[int, list[float]]]:
     if not path.is_file():
         raise FileNotFoundError(f"Boulder input file not found: {path}")
     rows = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    for lineno, line in enumerate(read_text(path, "a Boulder input table").splitlines(), 1):
         text = line.strip()
         if not text or text.startswith(("/*", "#", "!")):
             continue
@@ -288,7 +290,7 @@ def read_decay_table(path) -> DecayTable:
 def read_yarko_list(path) -> list[Path]:
     """``yarko.dat``: one decay-table file name per population (relative to the file's folder)."""
     path = Path(path)
-    names = [ln.split()[0] for ln in path.read_text().splitlines()
+    names = [ln.split()[0] for ln in read_text(path, "a Boulder yarko.dat list").splitlines()
              if ln.strip() and not ln.strip().startswith(("/*", "#"))]
     return [path.parent / n for n in names]
 
@@ -349,7 +351,7 @@ class BoulderIn:
 
 
 def read_boulder_in(path) -> BoulderIn:
-    lines = [ln.strip() for ln in Path(path).read_text().splitlines() if ln.strip()]
+    lines = [ln.strip() for ln in read_text(path, "a Boulder boulder.in").splitlines() if ln.strip()]
     try:
         ib, ob, seed, tdep, mfac = lines[0], lines[1], int(lines[2]), lines[3], float(lines[4])
         fam = _numbers(lines[5])

@@ -35,7 +35,7 @@ def _run(args) -> int:
             seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
         except ValueError:
             raise ValueError(f"--seeds must be comma-separated integers, got {args.seeds!r}") from None
-    elif args.n_seeds:
+    elif args.n_seeds is not None:
         if args.n_seeds < 1:
             raise ValueError("--n-seeds must be >= 1")
         seeds = list(range(1, args.n_seeds + 1))

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from breakups.inputs import read_text
 from collisional import boulder
 from collisional.bins import Grid
 from collisional.evolution import YEAR, ModelSpec, Numerics, TailSpec
@@ -120,7 +121,7 @@ def load_config(config, *, base_dir=None) -> RunConfig:
             raise FileNotFoundError(f"config file not found: {path}")
         import tomllib
         try:
-            raw = tomllib.loads(path.read_text())
+            raw = tomllib.loads(read_text(path, "a TOML configuration"))
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: invalid TOML ({exc})") from None
         base = path.resolve().parent

@@ -13,8 +13,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from breakups.inputs import check_overwritable
 from collisional.config import RunConfig, load_config
 from collisional.evolution import YEAR, Engine, ModelSpec
+from collisional.io import FORMAT as RUN_FORMAT
 from collisional.io import Run, read_run, write_run
 
 
@@ -44,6 +46,8 @@ def evolve(config, *, seeds=None, output=None, progress: bool = False, resume: b
         cfg.seeds = seeds
     out_path = cfg.output if output is None else (None if output is False else Path(output))
 
+    if out_path is not None:
+        check_overwritable(out_path, RUN_FORMAT, "a collisional run file")
     done = {}
     if out_path is not None and out_path.exists() and resume:
         old = read_run(out_path)

@@ -15,6 +15,7 @@ Diameters are in metres everywhere.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from breakups.inputs import read_text
 from breakups.tables import data_lines
 from fits.sfd import CumulativeSFD, cumulative, read_cumulative_sfd
 from fits.units import in_range, positive, to_si
@@ -330,7 +332,7 @@ def read_family_member_numbers(path, family: str) -> np.ndarray:
     matched case-insensitively.
     """
     path = Path(path)
-    with path.open(newline="") as fh:
+    with io.StringIO(read_text(path, "an 'asteroid_number,family_name' member list"), newline="") as fh:
         reader = csv.DictReader(fh)
         fields = [f.lower() for f in (reader.fieldnames or [])]
         if "asteroid_number" not in fields or "family_name" not in fields:
@@ -452,6 +454,8 @@ def load_observed_members(path, *, format: str = "auto", albedo=None, family: st
     fmt = detect_format(path) if format == "auto" else format
     if fmt not in OBSERVED_FORMATS[1:]:
         raise ValueError(f"format must be one of {', '.join(OBSERVED_FORMATS)}, got {format!r}")
+    if albedo is not None:  # checked even where the file gives D, not H: a bad value is a mistake
+        in_range(albedo, "", "albedo", 1e-3, 1.0)
     if fmt in ("sfd", "log"):
         return read_cumulative_sfd(path, log10=fmt == "log", strict=strict)
     if albedo is None:

@@ -237,11 +237,9 @@ def _jsonable(o):
 
 def read_run(path) -> Run:
     """Read a run written by :func:`write_run` (or by ``breakups evolve``)."""
-    import h5py
+    from breakups.inputs import open_hdf5
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"run file not found: {path}")
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path, "a collisional run file") as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path} is not a collisional run file (format {f.attrs.get('format')!r})")
         pops = json.loads(f["populations"].attrs["names"])

@@ -75,7 +75,8 @@ def read_cumulative_sfd(path, *, log10: bool = False, unit: float = 1e3, strict:
     (2007) ``.sfd`` library (D [km], N(>D), first row the largest remnant) and, with
     ``log10=True``, the Bottke et al. (2005/2015) table (log10 D [km], log10 N(>D)).
     Lines starting with ``#`` or ``/*`` are comments; rows with N = 0 or D = 0 (the ``.hc``
-    files open with ``D 0`` and close with ``0 N_total``) are dropped. ``unit`` is the length of
+    files open with ``D 0`` and close with ``0 N_total``) are dropped; a negative or non-finite value
+    is a ValueError naming its line. ``unit`` is the length of
     one table unit in metres. Rows are sorted by decreasing D and N is made non-decreasing
     (a running maximum): the digitised Durda et al. tables have small inversions (59 of the
     150 files), which this silently smooths. With ``strict=True`` the table must already be
@@ -95,6 +96,11 @@ def read_cumulative_sfd(path, *, log10: bool = False, unit: float = 1e3, strict:
         raise ValueError(f"{path}: no data rows")
     table = np.array(rows)
     d, n = (10.0 ** table[:, 0], 10.0 ** table[:, 1]) if log10 else (table[:, 0], table[:, 1])
+    bad = np.flatnonzero(~(np.isfinite(d) & np.isfinite(n) & (d >= 0) & (n >= 0)))
+    if bad.size:
+        i = bad[0]
+        raise ValueError(f"{path}:{linenos[i]}: D and N(>=D) must be finite and >= 0 (rows with D = 0 or N = 0 are "
+                         f"skipped), got D = {table[i, 0]:g}, N = {table[i, 1]:g}")
     keep = (n > 0) & (d > 0)
     if strict:
         dk, nk = d[keep], n[keep]

@@ -42,7 +42,7 @@ def positive(value, unit: str, name: str):
     if a.size == 0:
         raise ValueError(f"{name} must not be empty")
     if not np.all(np.isfinite(a)) or np.any(a <= 0.0):
-        raise ValueError(f"{name} must be finite and > 0 {unit}, got {_show(a)}")
+        raise ValueError(f"{name} must be finite and > 0{_unit(unit)}, got {_show(a)}")
     return v
 
 
@@ -53,12 +53,18 @@ def in_range(value, unit: str, name: str, low: float, high: float, *, include_hi
     ok = np.isfinite(a) & (a >= low) & ((a <= high) if include_high else (a < high))
     if a.size == 0 or not np.all(ok):
         bracket = "]" if include_high else ")"
-        raise ValueError(f"{name} must be in [{low:g}, {high:g}{bracket} {unit}, got {_show(a)}")
+        raise ValueError(f"{name} must be in [{low:g}, {high:g}{bracket}{_unit(unit)}, got {_show(a)}")
     return v
+
+
+def _unit(unit: str) -> str:
+    return f" {unit}" if unit else ""
 
 
 def _show(a: np.ndarray) -> str:
     bad = a.ravel()
+    if a.ndim == 0:
+        return f"{float(a):g}"
     if bad.size <= 4:
         return np.array2string(bad, precision=6)
     return f"{bad.size} values, e.g. min {np.nanmin(bad):g}, max {np.nanmax(bad):g}"

@@ -583,8 +583,10 @@ def read_catalog(path) -> Catalog:
     """Read a catalog written by :meth:`Catalog.write`."""
     import h5py
 
+    from breakups.inputs import open_hdf5
+
     path = Path(path)
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path, "a fragment catalog") as f:
         if f.attrs.get("format") != CATALOG_FORMAT:
             raise ValueError(f"{path} is not a fragment catalog (format attribute "
                              f"{f.attrs.get('format')!r}, expected {CATALOG_FORMAT!r})")

@@ -26,6 +26,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from breakups.inputs import read_text
 from fits.units import in_range, positive, to_si
 
 from .damage import damage_radius_factor
@@ -385,7 +386,7 @@ class FragmentationConfig:
             text, where = source, "<text>"
         else:
             where = str(source)
-            text = Path(source).read_text()
+            text = read_text(source, "a TOML configuration")
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

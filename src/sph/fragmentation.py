@@ -33,8 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
+from breakups.inputs import check_overwritable
+
 from .config import FragmentationConfig
 from .integrator import CRITERION_NAMES, SimulationError, Solver
+from .snapshots import FORMAT as SNAPSHOT_FORMAT
 from .snapshots import read_snapshot, write_snapshot
 from .state import IMPACTOR, TARGET, ParticleState
 
@@ -109,6 +112,9 @@ class FragmentationRun:
             raise ValueError("resume=True needs snapshot_path (where the checkpoint is)")
         self.config = config
         self.paths = Paths.of(snapshot_path) if snapshot_path is not None else None
+        if self.paths is not None:
+            for path in (self.paths.final, self.paths.checkpoint):
+                check_overwritable(path, SNAPSHOT_FORMAT, "an SPH snapshot")
         self.wall = 0.0
         self.pairs = 0
         self.steps_run = 0

@@ -685,9 +685,9 @@ def read_handoff(path) -> HandoffResult:
     """Read a :class:`HandoffResult` written by :func:`write_handoff`."""
     import json
 
-    import h5py
+    from breakups.inputs import open_hdf5
 
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path, "a hand-off file") as f:
         if f.attrs.get("format") != "asteroid-breakups hand-off":
             raise ValueError(f"{path} is not a hand-off file")
         b = Bodies(*(f[f"bodies/{k}"][()] for k in ("x", "v", "m", "r")))

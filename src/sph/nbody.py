@@ -1015,8 +1015,10 @@ class Reaccumulation:
         the stored ones on everything but the checkpoint cadence."""
         import h5py
 
+        from breakups.inputs import open_hdf5
+
         checkpoint = Path(checkpoint)
-        with h5py.File(checkpoint, "r") as f:
+        with open_hdf5(checkpoint, "a reaccumulation checkpoint") as f:
             if f.attrs.get("format") != CHECKPOINT_FORMAT:
                 raise ValueError(f"{checkpoint} is not a reaccumulation checkpoint")
             stored = ReaccumulationSettings.from_dict(json.loads(f.attrs["settings"]))

@@ -120,7 +120,9 @@ class ImpactConfig:
         if isinstance(source, str) and "\n" in source:
             text, where = source, "<text>"
         else:
-            where, text = str(source), Path(source).read_text()
+            from breakups.inputs import read_text
+
+            where, text = str(source), read_text(source, "a TOML configuration")
         try:
             return cls.from_dict(tomllib.loads(text))
         except tomllib.TOMLDecodeError as exc:
@@ -252,6 +254,11 @@ def run_impact(config: ImpactConfig, directory, *, resume: bool = False, progres
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     d = Path(directory)
+    if d.exists() and not d.is_dir():
+        raise ValueError(f"output directory {d} exists and is not a directory")
+    if state is None and config.fragmentation is None and not (resume and (d / "impact.h5").exists()):
+        raise ValueError("the configuration has no fragmentation stage ([scene] etc.) and no SPH state is "
+                         "given (--from-state)")
     d.mkdir(parents=True, exist_ok=True)
     cfg_path = d / "config.toml"
     if resume and cfg_path.exists():

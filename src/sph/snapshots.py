@@ -28,6 +28,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from breakups.inputs import open_hdf5
+
 from .state import PARTICLE_FIELDS, STRESS_COMPONENTS, ParticleState
 
 FORMAT = "breakups-sph-snapshot"
@@ -127,9 +129,7 @@ class Snapshot:
 def read_snapshot(path, *, groups: bool = True) -> Snapshot:
     """Read a snapshot written by :func:`write_snapshot` (``groups``: also diagnostics/checkpoint)."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"snapshot {path} not found")
-    with h5py.File(path, "r") as f:
+    with open_hdf5(path, "an SPH snapshot") as f:
         if f.attrs.get("format") != FORMAT:
             raise ValueError(f"{path} is not a {FORMAT} file (format = {f.attrs.get('format')!r})")
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}

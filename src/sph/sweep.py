@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from breakups.atomic import atomic_path
+from breakups.inputs import read_text
 from breakups.summary import COLUMNS, read_summary, write_summary  # noqa: F401  (public here too)
 from fits.cli import PAPER_D_PROJ, PAPER_PHI, PAPER_V_IMP  # the grid of Section 3 [m, m/s, deg]
 from fits.units import in_range, positive
@@ -156,7 +157,7 @@ class SweepGrid:
         contact_rule, collision_model). ``paper_grid``: the paper's scenes; the file then has only ``[run]``."""
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(read_text(path, "a TOML grid file"))
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"{path}: not valid TOML: {exc}") from None
         return cls.from_dict(data, where=str(path), paper_grid=paper_grid)
@@ -346,6 +347,8 @@ def sweep(grid, out, *, workers: int | None = None, scheduler=None, resume: bool
     if workers is not None and not (isinstance(workers, int) and workers >= 1):
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output directory {out} exists and is not a directory")
     runs_dir = out / "runs"
     if not resume and runs_dir.is_dir() and any(runs_dir.iterdir()):
         raise ValueError(f"{runs_dir} already holds runs; pass --resume (resume=True) to continue that sweep, "
