@@ -15,8 +15,16 @@ sph-divergence: the forced divergences of tests/test_sph_solver_divergence.py in
 m/s^2 in the 4th step, a runaway step (dt_min above the Courant step); per case the step that
 stopped, the time, particle, quantity and criterion of the diagnosis, and the checkpoint read back.
 
+invert-hard: the inversion of families with few members above completeness (--trials families
+drawn from ten Durda et al. 2007 runs scaled by f = 10^U(-0.7, 0.3), completeness where the model
+expects 4 members; the whole library fitted, 60 bootstrap replicates, 68 %): coverage and median
+width of the bootstrap interval alone and of the reported (widened) one, for <= 5 and > 5 members;
+and a cratering family (sevecek2017, D_pb = 40 km, Q_eff/Q*_D = 0.1) against the Durda runs whose
+largest remnant holds < 50 % of the target (its largest member lies above every run).
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
 """
 from __future__ import annotations
 
@@ -93,6 +101,52 @@ def sph_divergence(args):
             print(f"|   | {e} |||||")
 
 
+def invert_hard(args):
+    from pathlib import Path
+
+    from collisional import invert
+    from collisional.family import relation_family, scaled_family
+    from collisional.family_data import load_sfd_library
+
+    lib = load_sfd_library(Path(args.data) / "durda2007_sfd")
+    names = ["Basalt_3_45_1.4", "Basalt_4_30_1.8", "Basalt_5_45_1.8", "Basalt_6_60_2.2", "Basalt_7_15_1.0",
+             "Basalt_5_15_2.6", "Basalt_4_60_1.0", "Basalt_6_30_1.4", "Basalt_3_60_2.2", "Basalt_7_45_1.4"]
+    rng = np.random.default_rng(11)
+    rows = []
+    for k in range(args.trials):
+        fam = scaled_family(lib[names[k % len(names)]], 10 ** rng.uniform(-0.7, 0.3))
+        c = max(float(10 ** np.interp(np.log10(4.0), np.log10(fam.sfd.number), np.log10(fam.sfd.diameter))),
+                1.2 * fam.curve.resolved_min)
+        members = fam.sample(rng, c)
+        n = int(np.sum(members >= c))
+        if n < 3:
+            continue
+        for method in ("scaling", "poisson"):
+            res = invert(members, lib, c, method=method, n_bootstrap=60, seed=k)
+            (blo, bhi), (lo, hi) = res.bootstrap_interval, res.interval
+            rows.append((method, n, blo <= fam.d_pb <= bhi, bhi / blo - 1, lo <= fam.d_pb <= hi, hi / lo - 1,
+                         bool(res.warnings)))
+    print(f"few members: {len(rows) // 2} families (3-{max(r[1] for r in rows)} members above completeness)")
+    print(f"{'method':<8} {'members':<8} {'n':>3} {'boot cov':>9} {'boot width':>11} {'cov':>6} {'width':>7} {'warned':>7}")
+    for method in ("scaling", "poisson"):
+        for label, keep in (("<= 5", lambda r: r[1] <= 5), ("> 5", lambda r: r[1] > 5)):
+            a = np.array([r[2:] for r in rows if r[0] == method and keep(r)], dtype=float)
+            if a.size:
+                print(f"{method:<8} {label:<8} {len(a):>3} {a[:, 0].mean():>9.2f} {np.median(a[:, 1]):>11.3f} "
+                      f"{a[:, 2].mean():>6.2f} {np.median(a[:, 3]):>7.3f} {a[:, 4].mean():>7.2f}")
+    fam = relation_family("sevecek2017", 40e3, 5e3, phi=45.0, x=0.1)
+    members = fam.sample(np.random.default_rng(2), 1e3)
+    small = lib.select([r.name for r in lib if (r.sfd.diameter[0] / r.d_target) ** 3 < 0.5])
+    print(f"\ncratering family: D_pb = 40 km, largest member {members.max() / 1e3:.2f} km, {members.size} members "
+          f">= 1 km; library: {len(small)} runs with M_lr/M_target < 0.5, and all {len(lib)}")
+    for label, library in (("M_lr < 0.5", small), ("all runs", lib)):
+        for method in ("scaling", "poisson"):
+            res = invert(members, library, 1e3, method=method, n_bootstrap=60)
+            print(f"  {label:<11} {method:<8} D_pb = {res.d_pb / 1e3:.2f} km, bootstrap [{res.bootstrap_interval[0] / 1e3:.2f}, "
+                  f"{res.bootstrap_interval[1] / 1e3:.2f}], reported [{res.interval[0] / 1e3:.2f}, {res.interval[1] / 1e3:.2f}] "
+                  f"({res.interval_method}); {len(res.warnings)} warning(s)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -102,8 +156,11 @@ def main():
     c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     d = sub.add_parser("sph-divergence")
     d.add_argument("--out", default="/tmp/bench_stability_sph")
+    i = sub.add_parser("invert-hard")
+    i.add_argument("--trials", type=int, default=40)
+    i.add_argument("--data", default="../shared/data")
     args = ap.parse_args()
-    {"collisional": collisional_cases, "sph-divergence": sph_divergence}[args.what](args)
+    {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -55,6 +55,9 @@ METHODS = ("scaling", "poisson")
 _OFFSET = 100.0   # decades between concatenated tables in the vectorised interpolation
 _LAMBDA_FLOOR = 1e-12
 _CHUNK = 4_000_000  # evaluated points per chunk (memory bound)
+#: At most this many members above completeness: the interval is widened to the profile one
+#: (docs/inversion.md, "Few members and a largest member beyond the library").
+FEW_MEMBERS = 5
 
 
 # ---------------------------------------------------------------------------------------------
@@ -464,7 +467,10 @@ class InversionResult:
 
     ``d_pb`` [m] is the best parent-body diameter and ``interval`` its ``confidence`` interval
     (from ``interval_method``: ``"profile"`` likelihood or ``"bootstrap"`` percentiles);
-    ``ranked`` lists every run's best fit, best first.
+    ``ranked`` lists every run's best fit, best first. ``interval_method`` gains "+profile" and/or
+    "+largest-member" where that interval was widened, and ``warnings``: why the interval was
+    widened beyond the bootstrap or profile one (few members above completeness; a largest member
+    no library run can make), one sentence each; :meth:`summary` and ``breakups invert`` print them.
     """
 
     d_pb: float
@@ -489,6 +495,7 @@ class InversionResult:
     stats: dict = field(default_factory=dict)
     inputs: dict = field(default_factory=dict)
     _members: tuple = field(default=(), repr=False)
+    warnings: tuple = ()
 
     @property
     def best(self) -> RunFit:
@@ -509,6 +516,7 @@ class InversionResult:
             f"  D_pb = {self.d_pb / 1e3:.4g} km, {100 * self.confidence:.0f} % interval "
             f"[{lo / 1e3:.4g}, {hi / 1e3:.4g}] km ({self.interval_method})",
         ]
+        lines += [f"  warning: {w}" for w in self.warnings]
         if self.method == "poisson":
             lines.append(f"  Poisson deviance of the best run {self.best.misfit:.4g}; dispersion phi = {self.dispersion:.3g}"
                          + (" (profile threshold widened by phi)" if self.dispersion > 1 else ""))
@@ -551,6 +559,7 @@ class InversionResult:
             "bootstrap_best_runs": dict(self.bootstrap_best_runs),
             "completeness_m": self.completeness, "library": self.library, "d_pb_range_m": list(self.d_pb_range),
             "dispersion": self.dispersion, "observed_mass_diameter_m": self.mass_diameter, "stats": self.stats,
+            "warnings": list(self.warnings),
             "observed_members_above_completeness": float(self.observed.number[-1]),
             "ranked": [r.to_dict() for r in self.ranked], "inputs": _jsonable(self.inputs),
         }
@@ -715,6 +724,9 @@ def invert(observed, library, completeness, *, method: str = "scaling", runs=Non
 
     how = interval
     interval = profile_interval if how == "profile" else boot_interval
+    interval, interval_method, warnings = _widen(interval, how, obs, fit, members, idx, grid, profile, d_best,
+                                                 best_value, dispersion * stats.chi2.ppf(confidence, 1),
+                                                 profile_interval, d_pb_range)
     inputs = {
         "observed": getattr(obs.sfd, "source", "") or "diameters", "library": desc, "completeness_m": obs.completeness,
         "method": method, "runs": None if runs is None else list([runs] if isinstance(runs, str) else runs),
@@ -724,11 +736,11 @@ def invert(observed, library, completeness, *, method: str = "scaling", runs=Non
         "interval": how,
         "version": _version(),
     }
-    return InversionResult(d_best, interval, confidence, how, method, tuple(ranked), obs.sfd, obs.completeness,
+    return InversionResult(d_best, interval, confidence, interval_method, method, tuple(ranked), obs.sfd, obs.completeness,
                            desc, 10.0 ** grid, profile, profile_interval, boot, boot_interval, dict(boot_runs),
                            tuple(d_pb_range), dispersion, obs.full, obs.all_mass_diameter,
                            {"evaluations": fit.evaluations, "bootstrap_evaluations": boot_evals,
-                            "seconds": time.perf_counter() - t_start}, inputs, tuple(members))
+                            "seconds": time.perf_counter() - t_start}, inputs, tuple(members), tuple(warnings))
 
 
 def _version() -> str:
@@ -737,6 +749,55 @@ def _version() -> str:
     except ImportError:  # pragma: no cover
         return "unknown"
     return __version__
+
+
+def _widen(interval, how, obs, fit, members, idx, grid, profile, d_best, best_value, threshold, profile_interval,
+           d_pb_range):
+    """``(interval, interval_method, warnings)``: the interval widened where it is not to be trusted.
+
+    * At most :data:`FEW_MEMBERS` members above completeness: a bootstrap over so few bodies misses
+      the choice among runs; the interval becomes its envelope with the profile interval, where the
+      misfit minimised over runs rises by ``threshold`` (chi^2_1 at the confidence level, times the
+      Poisson dispersion).
+    * The largest member holds a larger fraction of the observed mass than any run's largest
+      remnant of its parent (a family no run makes): the interval is extended from the search
+      range's lower end to the D_pb at which the run with the largest remnant matches it.
+    """
+    warnings = []
+    n_above = int(round(obs.sfd.number[-1]))
+    if n_above <= FEW_MEMBERS:
+        head = f"only {n_above} members above the completeness limit (<= {FEW_MEMBERS})"
+        if how == "profile":
+            warnings.append(f"{head}: the profile interval spans every run within the misfit threshold; so few "
+                            "bodies hardly tell the runs apart")
+        else:
+            envelope = profile_interval or _profile_interval(fit, members, idx, grid, profile, math.log10(d_best),
+                                                             best_value, threshold)
+            narrow = interval
+            interval = (min(interval[0], envelope[0]), max(interval[1], envelope[1]))
+            where = f"where some run's misfit is within {threshold:.3g} of the best"
+            if interval == narrow:
+                warnings.append(f"{head}: the {how} interval [{narrow[0] / 1e3:.4g}, {narrow[1] / 1e3:.4g}] km "
+                                f"already spans the D_pb range {where}; so few bodies hardly tell the runs apart")
+            else:
+                warnings.append(f"{head}: the {how} interval [{narrow[0] / 1e3:.4g}, {narrow[1] / 1e3:.4g}] km is "
+                                f"widened to [{interval[0] / 1e3:.4g}, {interval[1] / 1e3:.4g}] km, {where}: so few "
+                                "bodies hardly tell the runs apart")
+                how += "+profile"
+    lr_fraction = (obs.largest / obs.all_mass_diameter) ** 3
+    library_lr = max((m.family(d_best).largest_remnant / d_best) ** 3 for m in members)
+    if lr_fraction > library_lr:
+        reach = obs.largest / library_lr ** (1.0 / 3.0)
+        narrow = interval
+        interval = (min(interval[0], d_pb_range[0]), max(interval[1], reach))
+        warnings.append(f"the largest member holds {100 * lr_fraction:.3g} % of the observed mass, more than any "
+                        f"library run's largest remnant holds of its parent (at most {100 * library_lr:.3g} %): no run "
+                        f"makes this family. The interval [{narrow[0] / 1e3:.4g}, {narrow[1] / 1e3:.4g}] km is widened "
+                        f"to [{interval[0] / 1e3:.4g}, {interval[1] / 1e3:.4g}] km, from the lower end of the D_pb "
+                        "search range to where that run's largest remnant matches the largest member; a library "
+                        "with larger remnants (cratering events) is needed")
+        how += "+largest-member"
+    return interval, how, tuple(warnings)
 
 
 def _refine(fit: _Misfit, members, idx, grid, grid_misfit, **replicate) -> np.ndarray:

@@ -138,6 +138,9 @@ def run(args) -> int:
         if cleaned:
             line += f" | {_d_pb_text(every)}"
         print(line)
+        if res is not results[0]:  # the first library's warnings are in its summary above
+            for w in res.warnings:
+                print(f"    warning: {w}")
     rows = []
     if args.sensitivity:
         rows = _sensitivity(args, observed, completeness, libraries, largest, options)
