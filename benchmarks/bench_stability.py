@@ -22,9 +22,16 @@ width of the bootstrap interval alone and of the reported (widened) one, for <= 
 and a cratering family (sevecek2017, D_pb = 40 km, Q_eff/Q*_D = 0.1) against the Durda runs whose
 largest remnant holds < 50 % of the target (its largest member lies above every run).
 
+tensile: the spinning elastic sphere of tests/test_sph_tensile.py (1000 particles, 1500 m/s at the
+equator, about 1 GPa of tension inside) with the artificial stress epsilon = 0, 0.03, 0.1, 0.3:
+paired fraction (nearest neighbour < 0.5 lattice spacings), smallest neighbour distance, mean core
+pressure and energy error at t = 2, 4, 6 s; and the period of the breathing mode of a free sphere
+against Lamb's analytic value for the same epsilons.
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
 """
 from __future__ import annotations
 
@@ -147,6 +154,48 @@ def invert_hard(args):
                   f"({res.interval_method}); {len(res.warnings)} warning(s)")
 
 
+def tensile(args):
+    import dataclasses
+    import math
+
+    from scipy import optimize
+
+    from sph.config import Numerics, Physics
+    from sph.diagnostics import pairing
+    from sph.initial import hcp_sphere, lattice_body
+    from sph.integrator import Solver
+    from sph.materials import basalt
+    from test_sph_tensile import _breathing_period
+
+    R = 1000.0
+    print("spinning elastic sphere, 1500 m/s at the equator:")
+    print(f"{'epsilon':>7} {'t [s]':>5} {'paired':>7} {'min nn/a':>8} {'P core [GPa]':>12} {'energy err':>10}")
+    for eps in (0.0, 0.03, 0.1, 0.3):
+        mat = dataclasses.replace(basalt(), elasticity_limit=1e13)
+        s = lattice_body(1000, 2 * R, mat.density, 1.2)
+        _, a = hcp_sphere(1000, R)
+        s.x[:] += np.random.default_rng(1).normal(0.0, 0.01 * a, s.x.shape)
+        s.v[:, 0] = -1.5 * s.x[:, 1]
+        s.v[:, 1] = 1.5 * s.x[:, 0]
+        solver = Solver(s, mat, Physics(fracture=False), Numerics(artificial_stress=eps))
+        for t in (2.0, 4.0, 6.0):
+            solver.run(t)
+            st = solver.state()
+            p = pairing(st)
+            core = np.linalg.norm(st.x - st.x.mean(0), axis=1) < 0.5 * R
+            de = (solver.total_energy() - solver.energy0) / abs(solver.energy0)
+            print(f"{eps:>7g} {t:>5g} {p['fraction']:>7.3f} {p['min_ratio']:>8.3f} {st.p[core].mean() / 1e9:>12.2f} "
+                  f"{de:>10.1e}")
+    mat = basalt()
+    k = mat.longitudinal_sound_speed ** 2 * mat.density / mat.shear_modulus
+    xi = optimize.brentq(lambda x: x / math.tan(x) - (1.0 - k * x * x / 4.0), 0.5, 3.1)
+    exact = 2 * math.pi * R / (xi * mat.longitudinal_sound_speed)
+    print(f"breathing mode of a free sphere (1000 particles, 50 m/s): Lamb's period {exact:.4f} s")
+    for eps in (0.0, 0.03, 0.1, 0.3):
+        period = _breathing_period(eps)
+        print(f"  epsilon {eps:g}: period {period:.4f} s ({100 * (period / exact - 1):+.1f} %)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -159,8 +208,10 @@ def main():
     i = sub.add_parser("invert-hard")
     i.add_argument("--trials", type=int, default=40)
     i.add_argument("--data", default="../shared/data")
+    sub.add_parser("tensile")
     args = ap.parse_args()
-    {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard}[args.what](args)
+    {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
+     "tensile": tensile}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -210,6 +210,8 @@ class Numerics:
     ``sum_only_undamaged``: the deviatoric stress couples only pairs of the same body whose
     particles both still carry shear stress (D < 1, not molten); pressure and viscosity act
     between all pairs (OpenSPH's SUM_ONLY_UNDAMAGED; :func:`sph.equations.pair_loop`).
+    ``artificial_stress``: epsilon of Monaghan's (2000) artificial stress against the tensile
+    instability (0 = off, as in the paper; Gray et al. 2001 use 0.3; :mod:`sph.artificial_stress`).
     """
 
     courant: float = 1.0
@@ -239,6 +241,7 @@ class Numerics:
     sum_only_undamaged: bool = True
     skip_small_values: bool = True
     corrected_stress_work: bool = False
+    artificial_stress: float = 0.0
 
     def __post_init__(self):
         _set(self, "courant", float(in_range(self.courant, "", "numerics.courant", 1e-6, 10.0)))
@@ -280,6 +283,8 @@ class Numerics:
         _set(self, "cell_factor", float(in_range(self.cell_factor, "", "numerics.cell_factor", 0.25, 8.0)))
         _set(self, "neighbour_skin", float(in_range(self.neighbour_skin, "", "numerics.neighbour_skin",
                                                     0.0, 1.0)))
+        _set(self, "artificial_stress", float(in_range(self.artificial_stress, "", "numerics.artificial_stress",
+                                                       0.0, 1.0)))
 
 
 def _material_default() -> Material:

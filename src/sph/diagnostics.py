@@ -13,6 +13,9 @@ OpenSPH's state of the same scene):
   Touching pairs with a ratio below 1 are the seeds of fragments: they merge at the
   hand-off and in the N-body phase. A state whose ejecta leave as single particles has
   almost no bound touching pair outside the largest remnant.
+
+And :func:`pairing`, the signature of the tensile instability: the fraction of particles whose
+nearest neighbour is much closer than the lattice spacing of their volume.
 """
 from __future__ import annotations
 
@@ -113,6 +116,26 @@ def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> d
     return {"pairs": n, "bound_fraction": bound / n, "ratio_median": float(np.median(ratio)),
             "ratio_q25": float(np.quantile(ratio, 0.25)),
             "bound_per_particle": bound / idx.size, "particles": int(idx.size)}
+
+
+def pairing(state, threshold: float = 0.5) -> dict:
+    """Particles clumped into pairs (the tensile instability, :mod:`sph.artificial_stress`).
+
+    A particle is paired when its nearest neighbour is closer than ``threshold`` times its
+    lattice spacing a_i = (sqrt(2) m_i / rho_i)^(1/3) (the HCP spacing of its volume: a perfect
+    lattice has nearest neighbours at exactly a_i, whatever its strain). Returns ``fraction``
+    (paired particles / all), ``min_ratio`` and ``p05_ratio`` (smallest and 5th-percentile
+    nearest-neighbour distance over a_i) and ``paired`` (their count).
+    """
+    if not 0.0 < threshold <= 1.0:
+        raise ValueError(f"threshold must be in (0, 1], got {threshold!r}")
+    if state.n < 2:
+        raise ValueError("pairing needs at least 2 particles")
+    dist, _ = cKDTree(state.x).query(state.x, k=2)
+    ratio = dist[:, 1] / np.cbrt(math.sqrt(2.0) * state.m / state.rho)
+    paired = int(np.count_nonzero(ratio < threshold))
+    return {"fraction": paired / state.n, "paired": paired, "min_ratio": float(ratio.min()),
+            "p05_ratio": float(np.quantile(ratio, 0.05))}
 
 
 def _weighted_median(values, weights):

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from . import artificial_stress
 from . import equations as eq
 from .config import Numerics, Physics
 from .materials import Material
@@ -340,6 +341,7 @@ class Solver:
         self._P = np.zeros(n)
         self._cs = np.zeros(n)
         self._sigma = np.zeros((n, 6))
+        self._R = np.zeros((n, 6))  # artificial stress (Numerics.artificial_stress)
         self._csig = np.zeros(n)
         self._mu_max = np.zeros(n)
         self._active = np.ones(n, dtype=np.uint8)
@@ -467,6 +469,9 @@ class Solver:
                      num.av_alpha, num.av_beta, num.av_epsilon, num.av_conductivity,
                      a["body"], self._active, restrict, num.corrected_stress_work,
                      d["drho"], d["dh"], d["du"], d["dS"], d["acc"], self._mu_max)
+        if num.artificial_stress > 0.0:
+            artificial_stress.stress_tensor(self._sigma, rho, num.artificial_stress, self._R)
+            artificial_stress.add_forces(x, v, a["m"], rho, h, self._R, offsets, index, d["acc"], d["du"])
         for g in self.accelerations:
             g.add_acceleration(x, a["m"], h, d["acc"])
         if ph.fracture:
