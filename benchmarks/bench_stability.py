@@ -28,10 +28,16 @@ paired fraction (nearest neighbour < 0.5 lattice spacings), smallest neighbour d
 pressure and energy error at t = 2, 4, 6 s; and the period of the breathing mode of a free sphere
 against Lamb's analytic value for the same epsilons.
 
+tiny-projectile: the paper's smallest projectile (d = 293 m, 5 km/s, 45 deg) on the 10 km target of
+--n-target particles, to 0.5 s, with scene.n_impactor = 10, 30, 100, 300, 1000: the built impactor
+count, its particle mass over the target's, the damaged target mass fraction, the target's
+momentum along the impact over the projectile's, and the energy partition (diagnostics).
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
 """
 from __future__ import annotations
 
@@ -196,6 +202,32 @@ def tensile(args):
         print(f"  epsilon {eps:g}: period {period:.4f} s ({100 * (period / exact - 1):+.1f} %)")
 
 
+def tiny_projectile(args):
+    import warnings
+
+    from sph.config import FragmentationConfig, Scene
+    from sph.diagnostics import energy_partition
+    from sph.fragmentation import run
+    from sph.state import TARGET
+
+    print(f"d = 293 m at 5 km/s, 45 deg, on 10 km of {args.n_target} particles, t = 0.5 s")
+    print(f"{'asked':>5} {'built':>5} {'m_i/m_t':>8} {'damaged':>8} {'p_target/p_imp':>14} {'target KE':>9} "
+          f"{'target u':>8} {'imp. KE':>8} {'imp. u':>7} {'energy':>7}")
+    for n in (10, 30, 100, 300, 1000):
+        cfg = FragmentationConfig(scene=Scene(d_proj=293.0, n_target=args.n_target, n_impactor=n), t_handoff=0.5,
+                                  seed=1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the few-particle warning: that is the point here
+            st = run(cfg, progress=False)
+        tg = st.body == TARGET
+        ep = energy_partition(st, 5e3)
+        p = -np.sum(st.m[tg] * st.v[tg, 0]) / (st.m[~tg].sum() * 5e3)
+        damaged = np.sum(st.m[tg] * st.damage[tg]) / st.m[tg].sum()
+        print(f"{n:>5} {int(np.count_nonzero(~tg)):>5} {st.m[~tg][0] / st.m[tg][0]:>8.2e} {damaged:>8.4f} {p:>14.3f} "
+              f"{ep['target_ke']:>9.4f} {ep['target_u']:>8.4f} {ep['impactor_ke']:>8.4f} {ep['impactor_u']:>7.4f} "
+              f"{ep['total']:>7.4f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -209,9 +241,11 @@ def main():
     i.add_argument("--trials", type=int, default=40)
     i.add_argument("--data", default="../shared/data")
     sub.add_parser("tensile")
+    t = sub.add_parser("tiny-projectile")
+    t.add_argument("--n-target", type=int, default=2000)
     args = ap.parse_args()
     {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
-     "tensile": tensile}[args.what](args)
+     "tensile": tensile, "tiny-projectile": tiny_projectile}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
 from breakups import __version__
 
@@ -51,8 +52,13 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 0
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        print(f"breakups {args.command}: warning: {message}", file=sys.stderr)
+
     try:
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = one_line
+            return int(args.func(args) or 0)
     except BrokenPipeError:  # output piped into head & co.
         return 0
     except (ValueError, OSError) as exc:  # bad input, a file that cannot be read or written

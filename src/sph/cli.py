@@ -28,7 +28,8 @@ def register(subparsers) -> None:
     p.add_argument("--phi", type=float, metavar="DEG", help="impact angle from the normal, [0, 90) (default 45)")
     p.add_argument("--n-target", type=int, metavar="N", help="target particles (default 100000)")
     p.add_argument("--n-impactor", type=int, metavar="N",
-                   help="impactor particles (default: max(100, N_target (d/D_pb)^3), as in the paper)")
+                   help="impactor particles (default: max(100, N_target (d/D_pb)^3), as in the paper; "
+                   "at least 10, fewer than 100 warns)")
     p.add_argument("--t-handoff", type=float, metavar="S", help="end time [s] (default 10)")
     p.add_argument("--output-times", metavar="T1,T2,...", help="snapshot times [s]")
     p.add_argument("--seed", type=int, help="random seed of the flaw distribution (default 0)")

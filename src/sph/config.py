@@ -37,6 +37,12 @@ RATE_LAWS = ("cbrt_n", "independent", "linear_n")
 CRACK_SPEEDS = ("longitudinal", "longitudinal_local", "eos")
 LATTICES = ("random", "aligned")
 CRITERIA = ("courant", "density", "energy", "stress", "damage")
+#: Fewest impactor particles a run accepts (scene.n_impactor, scene.impactor_min_particles): one
+#: particle gives the target 25 % more momentum than 13 to 1000 do (docs/performance.md, "sph: a
+#: tiny projectile resolved by few particles").
+IMPACTOR_PARTICLE_FLOOR = 10
+#: The paper's fewest impactor particles (Section 3): a run with fewer warns.
+PAPER_IMPACTOR_PARTICLES = 100
 
 
 def _set(obj, name, value):
@@ -67,7 +73,9 @@ class Scene:
     Eq. 14) or ``q_eff_ratio`` (Q_eff/Q*_D, Eqs. 18-20), the ratios with Q*_D of
     ``qd_star_law`` at D_pb (via :func:`fits.projectile_diameter`). ``phi`` [deg] is
     the impact angle from the surface normal, in [0, 90). ``n_impactor`` None gives
-    the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3).
+    the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3); both are at least
+    :data:`IMPACTOR_PARTICLE_FLOOR`, and a projectile of fewer than
+    :data:`PAPER_IMPACTOR_PARTICLES` particles makes the run warn (:func:`sph.fragmentation.prepare`).
     ``lattice``: "random" (default) turns the target's and the impactor's HCP lattices by
     rotations drawn from the run's seed; "aligned" keeps them on the axes
     (:func:`sph.initial.lattice_rotations` says why).
@@ -99,10 +107,12 @@ class Scene:
         if self.d_proj is not None and self.d_proj > self.D_pb:
             raise ValueError(f"scene.d_proj must be in (0, D_pb = {self.D_pb:g}] m, got {self.d_proj:g}")
         _set(self, "n_target", _int(self.n_target, "scene.n_target", 1))
-        if self.n_impactor is not None:
-            _set(self, "n_impactor", _int(self.n_impactor, "scene.n_impactor", 1))
-        _set(self, "impactor_min_particles",
-             _int(self.impactor_min_particles, "scene.impactor_min_particles", 1))
+        for name in ("n_impactor", "impactor_min_particles"):
+            if getattr(self, name) is not None:
+                _set(self, name, _int(getattr(self, name), f"scene.{name}", 1))
+                if getattr(self, name) < IMPACTOR_PARTICLE_FLOOR:
+                    raise ValueError(f"scene.{name} must be an integer >= {IMPACTOR_PARTICLE_FLOOR} (fewer particles do "
+                                     f"not resolve the projectile), got {getattr(self, name)}")
         _choice(self.lattice, "scene.lattice", LATTICES)
         if self.q_ratio is not None or self.q_eff_ratio is not None:
             from fits.energy import QD_LAWS

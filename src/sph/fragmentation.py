@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,7 +36,7 @@ import numpy as np
 
 from breakups.inputs import check_overwritable
 
-from .config import FragmentationConfig
+from .config import PAPER_IMPACTOR_PARTICLES, FragmentationConfig
 from .integrator import CRITERION_NAMES, SimulationError, Solver
 from .snapshots import FORMAT as SNAPSHOT_FORMAT
 from .snapshots import read_snapshot, write_snapshot
@@ -80,6 +81,11 @@ def prepare(config: FragmentationConfig):
     state = impact_scene(sc.D_pb, d_proj, sc.v_imp, sc.phi, sc.n_target, sc.n_impactor,
                          config.material.density, config.numerics.eta, sc.impactor_min_particles,
                          rotations=rotations)
+    n_imp = int(np.count_nonzero(state.body == IMPACTOR))
+    if n_imp < PAPER_IMPACTOR_PARTICLES:
+        warnings.warn(f"scene: the projectile (d = {d_proj:g} m) has only {n_imp} particles, fewer than the paper's "
+                      f"{PAPER_IMPACTOR_PARTICLES} (scene.n_impactor, scene.impactor_min_particles): its results "
+                      "depend on that count (docs/performance.md, 'sph: a tiny projectile')", stacklevel=2)
     flaws = _flaws_for(state, config, d_proj) if config.physics.fracture else None
     return state, flaws, d_proj
 

@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 
+from .config import IMPACTOR_PARTICLE_FLOOR
 from .state import IMPACTOR, TARGET, ParticleState
 
 _SQRT2 = math.sqrt(2.0)
@@ -150,6 +151,9 @@ def impact_scene(D_pb: float, d_proj: float, v_imp: float, phi_deg: float, n_tar
     unit = np.array([math.cos(math.radians(phi_deg)), math.sin(math.radians(phi_deg)), 0.0])
     # surface gaps: lattice points lie inside their spheres; close the gap to one spacing
     proj = lattice_body(n_impactor, d_proj, density, eta, body=IMPACTOR, rotation=rot_p)
+    if proj.n < IMPACTOR_PARTICLE_FLOOR:  # the lattice nearest to a small count can hold fewer
+        raise ValueError(f"the impactor's {n_impactor} particles (scene.n_impactor, scene.impactor_min_particles) give "
+                         f"a lattice of {proj.n} for d = {d_proj:g} m; it needs >= {IMPACTOR_PARTICLE_FLOOR}: ask for more")
     t_extent = float((target.x @ unit).max())
     p_extent = float((-(proj.x @ unit)).max())
     spacing_t = float(np.cbrt(_SQRT2 * target.m[0] / density))
