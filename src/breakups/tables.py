@@ -6,7 +6,6 @@ comment styles) carry no data.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from pathlib import Path
 
 COMMENT_PREFIXES = ("#", "/*")
 
