@@ -15,8 +15,29 @@ sph-divergence: the forced divergences of tests/test_sph_solver_divergence.py in
 m/s^2 in the 4th step, a runaway step (dt_min above the Courant step); per case the step that
 stopped, the time, particle, quantity and criterion of the diagnosis, and the checkpoint read back.
 
+invert-hard: the inversion of families with few members above completeness (--trials families
+drawn from ten Durda et al. 2007 runs scaled by f = 10^U(-0.7, 0.3), completeness where the model
+expects 4 members; the whole library fitted, 60 bootstrap replicates, 68 %): coverage and median
+width of the bootstrap interval alone and of the reported (widened) one, for <= 5 and > 5 members;
+and a cratering family (sevecek2017, D_pb = 40 km, Q_eff/Q*_D = 0.1) against the Durda runs whose
+largest remnant holds < 50 % of the target (its largest member lies above every run).
+
+tensile: the spinning elastic sphere of tests/test_sph_tensile.py (1000 particles, 1500 m/s at the
+equator, about 1 GPa of tension inside) with the artificial stress epsilon = 0, 0.03, 0.1, 0.3:
+paired fraction (nearest neighbour < 0.5 lattice spacings), smallest neighbour distance, mean core
+pressure and energy error at t = 2, 4, 6 s; and the period of the breathing mode of a free sphere
+against Lamb's analytic value for the same epsilons.
+
+tiny-projectile: the paper's smallest projectile (d = 293 m, 5 km/s, 45 deg) on the 10 km target of
+--n-target particles, to 0.5 s, with scene.n_impactor = 10, 30, 100, 300, 1000: the built impactor
+count, its particle mass over the target's, the damaged target mass fraction, the target's
+momentum along the impact over the projectile's, and the energy partition (diagnostics).
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
 """
 from __future__ import annotations
 
@@ -93,6 +114,120 @@ def sph_divergence(args):
             print(f"|   | {e} |||||")
 
 
+def invert_hard(args):
+    from pathlib import Path
+
+    from collisional import invert
+    from collisional.family import relation_family, scaled_family
+    from collisional.family_data import load_sfd_library
+
+    lib = load_sfd_library(Path(args.data) / "durda2007_sfd")
+    names = ["Basalt_3_45_1.4", "Basalt_4_30_1.8", "Basalt_5_45_1.8", "Basalt_6_60_2.2", "Basalt_7_15_1.0",
+             "Basalt_5_15_2.6", "Basalt_4_60_1.0", "Basalt_6_30_1.4", "Basalt_3_60_2.2", "Basalt_7_45_1.4"]
+    rng = np.random.default_rng(11)
+    rows = []
+    for k in range(args.trials):
+        fam = scaled_family(lib[names[k % len(names)]], 10 ** rng.uniform(-0.7, 0.3))
+        c = max(float(10 ** np.interp(np.log10(4.0), np.log10(fam.sfd.number), np.log10(fam.sfd.diameter))),
+                1.2 * fam.curve.resolved_min)
+        members = fam.sample(rng, c)
+        n = int(np.sum(members >= c))
+        if n < 3:
+            continue
+        for method in ("scaling", "poisson"):
+            res = invert(members, lib, c, method=method, n_bootstrap=60, seed=k)
+            (blo, bhi), (lo, hi) = res.bootstrap_interval, res.interval
+            rows.append((method, n, blo <= fam.d_pb <= bhi, bhi / blo - 1, lo <= fam.d_pb <= hi, hi / lo - 1,
+                         bool(res.warnings)))
+    print(f"few members: {len(rows) // 2} families (3-{max(r[1] for r in rows)} members above completeness)")
+    print(f"{'method':<8} {'members':<8} {'n':>3} {'boot cov':>9} {'boot width':>11} {'cov':>6} {'width':>7} {'warned':>7}")
+    for method in ("scaling", "poisson"):
+        for label, keep in (("<= 5", lambda r: r[1] <= 5), ("> 5", lambda r: r[1] > 5)):
+            a = np.array([r[2:] for r in rows if r[0] == method and keep(r)], dtype=float)
+            if a.size:
+                print(f"{method:<8} {label:<8} {len(a):>3} {a[:, 0].mean():>9.2f} {np.median(a[:, 1]):>11.3f} "
+                      f"{a[:, 2].mean():>6.2f} {np.median(a[:, 3]):>7.3f} {a[:, 4].mean():>7.2f}")
+    fam = relation_family("sevecek2017", 40e3, 5e3, phi=45.0, x=0.1)
+    members = fam.sample(np.random.default_rng(2), 1e3)
+    small = lib.select([r.name for r in lib if (r.sfd.diameter[0] / r.d_target) ** 3 < 0.5])
+    print(f"\ncratering family: D_pb = 40 km, largest member {members.max() / 1e3:.2f} km, {members.size} members "
+          f">= 1 km; library: {len(small)} runs with M_lr/M_target < 0.5, and all {len(lib)}")
+    for label, library in (("M_lr < 0.5", small), ("all runs", lib)):
+        for method in ("scaling", "poisson"):
+            res = invert(members, library, 1e3, method=method, n_bootstrap=60)
+            print(f"  {label:<11} {method:<8} D_pb = {res.d_pb / 1e3:.2f} km, bootstrap [{res.bootstrap_interval[0] / 1e3:.2f}, "
+                  f"{res.bootstrap_interval[1] / 1e3:.2f}], reported [{res.interval[0] / 1e3:.2f}, {res.interval[1] / 1e3:.2f}] "
+                  f"({res.interval_method}); {len(res.warnings)} warning(s)")
+
+
+def tensile(args):
+    import dataclasses
+    import math
+
+    from scipy import optimize
+
+    from sph.config import Numerics, Physics
+    from sph.diagnostics import pairing
+    from sph.initial import hcp_sphere, lattice_body
+    from sph.integrator import Solver
+    from sph.materials import basalt
+    from test_sph_tensile import _breathing_period
+
+    R = 1000.0
+    print("spinning elastic sphere, 1500 m/s at the equator:")
+    print(f"{'epsilon':>7} {'t [s]':>5} {'paired':>7} {'min nn/a':>8} {'P core [GPa]':>12} {'energy err':>10}")
+    for eps in (0.0, 0.03, 0.1, 0.3):
+        mat = dataclasses.replace(basalt(), elasticity_limit=1e13)
+        s = lattice_body(1000, 2 * R, mat.density, 1.2)
+        _, a = hcp_sphere(1000, R)
+        s.x[:] += np.random.default_rng(1).normal(0.0, 0.01 * a, s.x.shape)
+        s.v[:, 0] = -1.5 * s.x[:, 1]
+        s.v[:, 1] = 1.5 * s.x[:, 0]
+        solver = Solver(s, mat, Physics(fracture=False), Numerics(artificial_stress=eps))
+        for t in (2.0, 4.0, 6.0):
+            solver.run(t)
+            st = solver.state()
+            p = pairing(st)
+            core = np.linalg.norm(st.x - st.x.mean(0), axis=1) < 0.5 * R
+            de = (solver.total_energy() - solver.energy0) / abs(solver.energy0)
+            print(f"{eps:>7g} {t:>5g} {p['fraction']:>7.3f} {p['min_ratio']:>8.3f} {st.p[core].mean() / 1e9:>12.2f} "
+                  f"{de:>10.1e}")
+    mat = basalt()
+    k = mat.longitudinal_sound_speed ** 2 * mat.density / mat.shear_modulus
+    xi = optimize.brentq(lambda x: x / math.tan(x) - (1.0 - k * x * x / 4.0), 0.5, 3.1)
+    exact = 2 * math.pi * R / (xi * mat.longitudinal_sound_speed)
+    print(f"breathing mode of a free sphere (1000 particles, 50 m/s): Lamb's period {exact:.4f} s")
+    for eps in (0.0, 0.03, 0.1, 0.3):
+        period = _breathing_period(eps)
+        print(f"  epsilon {eps:g}: period {period:.4f} s ({100 * (period / exact - 1):+.1f} %)")
+
+
+def tiny_projectile(args):
+    import warnings
+
+    from sph.config import FragmentationConfig, Scene
+    from sph.diagnostics import energy_partition
+    from sph.fragmentation import run
+    from sph.state import TARGET
+
+    print(f"d = 293 m at 5 km/s, 45 deg, on 10 km of {args.n_target} particles, t = 0.5 s")
+    print(f"{'asked':>5} {'built':>5} {'m_i/m_t':>8} {'damaged':>8} {'p_target/p_imp':>14} {'target KE':>9} "
+          f"{'target u':>8} {'imp. KE':>8} {'imp. u':>7} {'energy':>7}")
+    for n in (10, 30, 100, 300, 1000):
+        cfg = FragmentationConfig(scene=Scene(d_proj=293.0, n_target=args.n_target, n_impactor=n), t_handoff=0.5,
+                                  seed=1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the few-particle warning: that is the point here
+            st = run(cfg, progress=False)
+        tg = st.body == TARGET
+        ep = energy_partition(st, 5e3)
+        p = -np.sum(st.m[tg] * st.v[tg, 0]) / (st.m[~tg].sum() * 5e3)
+        damaged = np.sum(st.m[tg] * st.damage[tg]) / st.m[tg].sum()
+        print(f"{n:>5} {int(np.count_nonzero(~tg)):>5} {st.m[~tg][0] / st.m[tg][0]:>8.2e} {damaged:>8.4f} {p:>14.3f} "
+              f"{ep['target_ke']:>9.4f} {ep['target_u']:>8.4f} {ep['impactor_ke']:>8.4f} {ep['impactor_u']:>7.4f} "
+              f"{ep['total']:>7.4f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -102,8 +237,15 @@ def main():
     c.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     d = sub.add_parser("sph-divergence")
     d.add_argument("--out", default="/tmp/bench_stability_sph")
+    i = sub.add_parser("invert-hard")
+    i.add_argument("--trials", type=int, default=40)
+    i.add_argument("--data", default="../shared/data")
+    sub.add_parser("tensile")
+    t = sub.add_parser("tiny-projectile")
+    t.add_argument("--n-target", type=int, default=2000)
     args = ap.parse_args()
-    {"collisional": collisional_cases, "sph-divergence": sph_divergence}[args.what](args)
+    {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
+     "tensile": tensile, "tiny-projectile": tiny_projectile}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -26,6 +26,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from breakups.inputs import read_text
 from fits.units import in_range, positive, to_si
 
 from .damage import damage_radius_factor
@@ -36,6 +37,12 @@ RATE_LAWS = ("cbrt_n", "independent", "linear_n")
 CRACK_SPEEDS = ("longitudinal", "longitudinal_local", "eos")
 LATTICES = ("random", "aligned")
 CRITERIA = ("courant", "density", "energy", "stress", "damage")
+#: Fewest impactor particles a run accepts (scene.n_impactor, scene.impactor_min_particles): one
+#: particle gives the target 25 % more momentum than 13 to 1000 do (docs/performance.md, "sph: a
+#: tiny projectile resolved by few particles").
+IMPACTOR_PARTICLE_FLOOR = 10
+#: The paper's fewest impactor particles (Section 3): a run with fewer warns.
+PAPER_IMPACTOR_PARTICLES = 100
 
 
 def _set(obj, name, value):
@@ -66,7 +73,9 @@ class Scene:
     Eq. 14) or ``q_eff_ratio`` (Q_eff/Q*_D, Eqs. 18-20), the ratios with Q*_D of
     ``qd_star_law`` at D_pb (via :func:`fits.projectile_diameter`). ``phi`` [deg] is
     the impact angle from the surface normal, in [0, 90). ``n_impactor`` None gives
-    the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3).
+    the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3); both are at least
+    :data:`IMPACTOR_PARTICLE_FLOOR`, and a projectile of fewer than
+    :data:`PAPER_IMPACTOR_PARTICLES` particles makes the run warn (:func:`sph.fragmentation.prepare`).
     ``lattice``: "random" (default) turns the target's and the impactor's HCP lattices by
     rotations drawn from the run's seed; "aligned" keeps them on the axes
     (:func:`sph.initial.lattice_rotations` says why).
@@ -98,10 +107,12 @@ class Scene:
         if self.d_proj is not None and self.d_proj > self.D_pb:
             raise ValueError(f"scene.d_proj must be in (0, D_pb = {self.D_pb:g}] m, got {self.d_proj:g}")
         _set(self, "n_target", _int(self.n_target, "scene.n_target", 1))
-        if self.n_impactor is not None:
-            _set(self, "n_impactor", _int(self.n_impactor, "scene.n_impactor", 1))
-        _set(self, "impactor_min_particles",
-             _int(self.impactor_min_particles, "scene.impactor_min_particles", 1))
+        for name in ("n_impactor", "impactor_min_particles"):
+            if getattr(self, name) is not None:
+                _set(self, name, _int(getattr(self, name), f"scene.{name}", 1))
+                if getattr(self, name) < IMPACTOR_PARTICLE_FLOOR:
+                    raise ValueError(f"scene.{name} must be an integer >= {IMPACTOR_PARTICLE_FLOOR} (fewer particles do "
+                                     f"not resolve the projectile), got {getattr(self, name)}")
         _choice(self.lattice, "scene.lattice", LATTICES)
         if self.q_ratio is not None or self.q_eff_ratio is not None:
             from fits.energy import QD_LAWS
@@ -209,6 +220,8 @@ class Numerics:
     ``sum_only_undamaged``: the deviatoric stress couples only pairs of the same body whose
     particles both still carry shear stress (D < 1, not molten); pressure and viscosity act
     between all pairs (OpenSPH's SUM_ONLY_UNDAMAGED; :func:`sph.equations.pair_loop`).
+    ``artificial_stress``: epsilon of Monaghan's (2000) artificial stress against the tensile
+    instability (0 = off, as in the paper; Gray et al. 2001 use 0.3; :mod:`sph.artificial_stress`).
     """
 
     courant: float = 1.0
@@ -238,6 +251,7 @@ class Numerics:
     sum_only_undamaged: bool = True
     skip_small_values: bool = True
     corrected_stress_work: bool = False
+    artificial_stress: float = 0.0
 
     def __post_init__(self):
         _set(self, "courant", float(in_range(self.courant, "", "numerics.courant", 1e-6, 10.0)))
@@ -279,6 +293,8 @@ class Numerics:
         _set(self, "cell_factor", float(in_range(self.cell_factor, "", "numerics.cell_factor", 0.25, 8.0)))
         _set(self, "neighbour_skin", float(in_range(self.neighbour_skin, "", "numerics.neighbour_skin",
                                                     0.0, 1.0)))
+        _set(self, "artificial_stress", float(in_range(self.artificial_stress, "", "numerics.artificial_stress",
+                                                       0.0, 1.0)))
 
 
 def _material_default() -> Material:
@@ -385,7 +401,7 @@ class FragmentationConfig:
             text, where = source, "<text>"
         else:
             where = str(source)
-            text = Path(source).read_text()
+            text = read_text(source, "a TOML configuration")
         try:
             doc = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
