@@ -69,11 +69,20 @@ def test_boulder_small_files(shared_data):
     assert pp[0].qstar.a == -0.53 and pp[0].qstar.b == 1.36
     par = boulder.read_param(shared_data("boulder/test_flora_param.dat"))
     assert par.t_end / year == pytest.approx(1.4e9) and par.dt_max / year == pytest.approx(1e7)
-    tau = boulder.read_decay_table(shared_data("boulder/test_flora_yarko_dadt_EDITED.out"))
+    table = shared_data("boulder/test_flora_yarko_dadt_EDITED.out")
+    tau = boulder.read_decay_table(table)
     assert tau(1e3) / (1e6 * year) == pytest.approx(4000.0)
-    assert tau(3e3) / (1e6 * year) == pytest.approx(4000 + 0.5 * (4098.98 - 4000))  # linear in D
+    # log tau linear in log D: the Boulder code's read_yarko_tau + loginterp (6162461, yarko_decay.f)
+    # at D = 3, 7, 30, 50, 300 m, 3, 7, 300 km print these tau [Myr]
+    D = np.array([0.003, 0.007, 0.03, 0.05, 0.3, 3.0, 7.0, 300.0]) * 1e3
+    ref = [1000.0, 714.285714, 968.781023, 1317.62516, 2783.926756, 4067.301881, 5423.539082, 311541.116786]
+    assert tau(D) / (1e6 * year) == pytest.approx(ref, rel=1e-8)
+    lin = boulder.read_decay_table(table, "linear")          # its linterp before that commit
+    assert lin(3e3) / (1e6 * year) == pytest.approx(4000 + 0.5 * (4098.98 - 4000))
+    assert lin(0.05e3) / (1e6 * year) == pytest.approx(500 + 1500 * 0.04 / 0.09)   # 13 % below log's
     with pytest.raises(ValueError, match="covers D"):
         tau(2e6)
+    assert tau(2e6, extrapolate=True) == tau(1e6)
     names = boulder.read_yarko_list(shared_data("boulder/test_flora_yarko.dat"))
     assert [n.name for n in names] == ["yarko_dadt_EDITED.out"] * 2
     pd = boulder.read_pop_decay(shared_data("boulder/test_flora_pop_decay.dat"))
@@ -106,3 +115,21 @@ def test_boulder_output_reader(tmp_path):
     (tmp_path / "bad.data").write_text("0.0 1 3\n1 2 3\n")
     with pytest.raises(ValueError, match="has 1 of 3 bins"):
         read_ob(tmp_path / "bad.data")
+
+
+def test_example_decay_tables_interpolate_like_the_boulder_code(shared_data):
+    """examples/main_belt_flora.toml reads the Boulder decay tables with log-log interpolation
+    (the Boulder code's yarko_decay.f at 6162461); "linear" picks its older linterp."""
+    import tomllib
+    from pathlib import Path
+    from collisional.config import load_config
+    root = str(shared_data("boulder/test_flora_yarko_dadt_EDITED.out").parents[1])
+    example = Path(__file__).resolve().parents[1] / "examples" / "main_belt_flora.toml"
+    raw = tomllib.loads(example.read_text().replace("../../shared/data", root))   # where the fixture found them
+    raw["run"]["output"] = ""
+    assert {p.decay.interpolation for p in load_config(raw, base_dir=example.parent).spec.populations} == {"log"}
+    raw["population"][0]["decay"]["interpolation"] = "linear"
+    assert load_config(raw, base_dir=example.parent).spec.populations[0].decay.interpolation == "linear"
+    raw["population"][0]["decay"]["interpolation"] = "cubic"
+    with pytest.raises(ValueError, match=r"decay\.interpolation must be one of \('log', 'linear'\)"):
+        load_config(raw, base_dir=example.parent)

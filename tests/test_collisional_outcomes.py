@@ -41,13 +41,41 @@ def test_mass_budget_closes_per_event_to_1e_12(edges, name):
 @pytest.mark.parametrize("q", [-9.5, -3.9, -3.0, -2.9, -2.7, -2.2])
 @pytest.mark.parametrize("R", [0.5, 4.9, 5.0, 20.0, 300.0])
 def test_tail_shape_holds_exactly_the_remaining_mass(q, R):
-    C, w, ut, qq = _tail_shape(R, q, -2.5)
+    C, w, ut, qq, lost = _tail_shape(R, q, -2.5, np.inf)
+    assert lost == 0.0
     assert _mass_above(0.0, C, qq, -2.5, w, ut) == pytest.approx(R, rel=1e-12)
     assert 0.0 <= ut <= 1.0 and C > 0
     # C = 1 (the largest fragment is the law's first body) whenever a turnover can close it
     a = -qq / (qq + 3)
     if q < -2.5 and 5.0 <= R and (q < -3 or R <= a):
         assert C == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("q", [-2.8, -2.55, -2.0])
+def test_largest_fragment_normalisation_keeps_one_body_at_d_lf(q):
+    """A shallow tail (q > -3) whose q law from D_lf holds less than M_ej - M_lf: the default
+    scales the law up (C > 1); "largest_fragment" keeps N(>D_lf) = 1 (the Boulder code's
+    ucrm_partition) and books the rest below the grid, the budget still exact."""
+    edges = Grid.logarithmic(100.0, mass_ratio=1.5, n_bins=60).mass_edges(3000.0)   # >= 100 m
+    Mt = edges[50] * 1.2
+    flr, flf = 0.3, 0.03                          # R = (1 - 0.3 - 0.03) / 0.03 = 22.3 > a
+    a = -q / (q + 3)
+    scaled = fragment_bins(Mt, 0.0, flr, flf, q, edges)
+    capped = fragment_bins(Mt, 0.0, flr, flf, q, edges, normalisation="largest_fragment")
+    R = (1 - flr - flf) / flf
+    assert scaled.C == pytest.approx(R / a, rel=1e-12) and capped.C == 1.0
+    for o in (scaled, capped):
+        assert abs(o.budget_error) < 1e-12
+    Mlf = flf * Mt
+    u = np.cbrt(edges[0] / Mlf)                  # the grid's lowest edge in units of D_lf
+    below_law = a * u ** (q + 3) * Mlf           # the law's own mass below the grid (C = 1)
+    assert capped.below == pytest.approx((R - a) * Mlf + below_law, rel=1e-9)
+    # remnant, largest fragment and u^q - 1 tail bodies above the lowest edge (counts past 1e4
+    # are not floored)
+    assert capped.number.sum() == pytest.approx(2 + u ** q - 1, rel=1e-6)
+    assert scaled.number.sum() > capped.number.sum() * (R / a) * 0.9
+    with pytest.raises(ValueError, match="normalisation"):
+        fragment_bins(Mt, 0.0, flr, flf, q, edges, normalisation="boulder")
 
 
 def test_remnant_and_largest_fragment_bins(edges):
@@ -103,7 +131,7 @@ def _walked_event(Mt, mp, flr, flf, q, q2, medges, integer_below, count):
     gm[lf] += count * Mlf
     if Mrest <= 0:
         return gn, gm, below
-    C, w, ut, q = _tail_shape(Mrest / Mlf, q, q2)
+    C, w, ut, q, _ = _tail_shape(Mrest / Mlf, q, q2, np.inf)
 
     def cum(u):                                   # N(>u) - C and the mass above u [M_lf]
         if u >= ut:
@@ -150,22 +178,25 @@ def test_tail_tables_and_amplitudes_match_a_bin_by_bin_walk(edges, name):
         q = float(np.clip(q, -20, -1))
         count = float(rng.choice([1, 3, 100, 1e4, 1e7, 1e12]))
         gn, gm = np.zeros(112), np.zeros(112)
-        below = _event(Mt, mp, flr, flf, q, -2.5, edges, -1, 1e4, count, gn, gm)[3] * count
+        below = _event(Mt, mp, flr, flf, q, -2.5, edges, -1, 1e4, np.inf, count, gn, gm)[3] * count
         rn, rm, rb = _walked_event(Mt, mp, flr, flf, q, -2.5, edges, 1e4, count)
         tot = count * (Mt + mp)
         assert np.allclose(gn, rn, rtol=1e-9, atol=0) and np.max(np.abs(gm - rm)) < 1e-12 * tot
         assert abs(below - rb * count) < 1e-12 * tot
 
 
-def test_fragment_pass_is_the_sum_of_per_pair_outcomes():
+@pytest.mark.parametrize("normalisation", ["mass", "largest_fragment"])
+def test_fragment_pass_is_the_sum_of_per_pair_outcomes(normalisation):
     """One step's fragment pass over many pairs (precomputed outcomes, tails summed per exponent
     class) equals placing every realised pair's outcome on its own, and removes targets that
-    leave and projectiles."""
+    leave and projectiles; with either tail normalisation (the capped tails' lost ejecta below
+    the grid)."""
+    from collisional.outcomes import tail_c_max
     from collisional.config import load_config
     from collisional.evolution import PURE_Q_STEP, Engine, _apply
     from collisional.outcomes import _event
     cfg = load_config({"run": {"t_end": "1 Myr"}, "grid": {"d_min": "1 m", "d_max": "30 km", "mass_ratio": 2.0},
-                       "fragments": {"relation": "sevecek2017"},
+                       "fragments": {"relation": "sevecek2017", "tail_normalisation": normalisation},
                        "population": [{"name": "belt", "density": 2500, "qstar": "benz_asphaug_1999",
                                        "initial": {"power_law": {"slope": -2.3, "number_at": 1e10,
                                                                  "diameter_at": "1 m", "d_max": "25 km"}}}]})
@@ -183,8 +214,8 @@ def test_fragment_pass_is_the_sum_of_per_pair_outcomes():
     for i in np.flatnonzero(counts):
         t, k, g, c = pt.tp[i], pt.K[i], pt.G[i], counts[i]
         q = np.round(pt.q[i] / PURE_Q_STEP) * PURE_Q_STEP
-        Mlr, lr, Mlf, b, stays = _event(pt.Mt[i], pt.mp[i], pt.flr[i], pt.flf[i], q, -2.5, e.medges[t], k, 1e4, c,
-                                        rn[t], rm[t])
+        Mlr, lr, Mlf, b, stays = _event(pt.Mt[i], pt.mp[i], pt.flr[i], pt.flf[i], q, -2.5, e.medges[t], k, 1e4,
+                                        tail_c_max(normalisation), c, rn[t], rm[t])
         rb[t] += c * b
         if not stays:
             rr[t, k] += c

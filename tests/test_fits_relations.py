@@ -47,7 +47,25 @@ def test_morbidelli2009_by_hand():
         rel.constant(1.0, 5e3)
 
 
-@pytest.mark.parametrize("name", ["sevecek2017", "morbidelli2009"])
+#: (Q/Q*_D, M_lr/M_tot, M_lf/M_tot) that the Boulder code's ucrm_ejecta_mass (github.com/
+#: miroslavbroz/boulder 6162461) returns for a 958.8 km main-belt target (above 100 km: its
+#: large-body branch) hit by 426-1098 km projectiles (test_flora inputs), printed to 6 digits.
+BOULDER_LARGE_TARGET = [(0.336042, 0.831979, 0.168640e-2), (0.495104, 0.752448, 0.282715e-2),
+                        (1.04747, 0.483385, 0.708984e-2), (2.10303, 0.113939, 0.128549e-1),
+                        (2.90430, 0.0, 0.137723e-1)]
+
+
+@pytest.mark.parametrize("x, lr, lf", BOULDER_LARGE_TARGET)
+def test_vernazza2018_against_the_boulder_code(x, lr, lf):
+    rel = relations.get("vernazza2018")
+    assert rel.largest_fragment(x, 5e3) == pytest.approx(lf, rel=2e-5)
+    assert rel.largest_remnant(x, 5e3) == pytest.approx(lr, rel=2e-5, abs=1e-12)
+    assert rel.slope(x, 5e3) == relations.get("morbidelli2009").slope(x, 5e3)
+    if x < 1:    # below x = 1 Morbidelli et al.'s M_lf is larger (by 38-58 % here): not the same relation
+        assert relations.get("morbidelli2009").largest_fragment(x, 5e3) > 1.3 * lf
+
+
+@pytest.mark.parametrize("name", ["sevecek2017", "morbidelli2009", "vernazza2018"])
 def test_limits_never_nan_and_mass_budget(name):
     rel = relations.get(name)
     x = np.concatenate([[0.0], np.logspace(-6, 4, 400)])

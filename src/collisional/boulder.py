@@ -252,27 +252,49 @@ def read_param(path) -> TimeParameters:
     return TimeParameters(dtcol, dtmax, t0, tend, dtout)
 
 
+#: Interpolations of a decay table: "log", log tau linear in log D between rows (the Boulder
+#: code's ``loginterp`` in ``yarko_decay.f`` since 6162461; linear in a segment that starts at
+#: D = 0), or "linear", tau linear in D (its ``linterp`` before).
+DECAY_INTERPOLATIONS = ("log", "linear")
+
+
 @dataclass(frozen=True)
 class DecayTable:
-    """Dynamical decay time tau(D): diameters [m] (increasing) and tau [s]."""
+    """Dynamical decay time tau(D): diameters [m] (increasing), tau [s], and how to interpolate
+    between rows (one of :data:`DECAY_INTERPOLATIONS`)."""
 
     diameter: np.ndarray
     tau: np.ndarray
     source: str = ""
+    interpolation: str = "log"
+
+    def __post_init__(self):
+        if self.interpolation not in DECAY_INTERPOLATIONS:
+            raise ValueError(f"decay interpolation must be one of {DECAY_INTERPOLATIONS}, got {self.interpolation!r}")
 
     def __call__(self, D, *, extrapolate: bool = False):
-        """tau [s] at D [m], linear interpolation (the Boulder code's linterp)."""
+        """tau [s] at D [m]; outside the table an error, or with ``extrapolate`` the end values."""
         D = np.asarray(D, dtype=np.float64)
-        lo, hi = self.diameter[0], self.diameter[-1]
+        d, tau = self.diameter, self.tau
+        lo, hi = d[0], d[-1]
         if not extrapolate and np.any((D < lo) | (D > hi)):
             bad = D[(D < lo) | (D > hi)]
             raise ValueError(f"decay table {self.source or ''} covers D = {lo:g}-{hi:g} m; "
                              f"asked for D = {bad.min():g}-{bad.max():g} m (set extrapolate = true to "
                              "hold the end values)")
-        return np.interp(D, self.diameter, self.tau)
+        if self.interpolation == "linear":
+            return np.interp(D, d, tau)
+        x = np.clip(D, lo, hi)
+        i = np.clip(np.searchsorted(d, x, side="left"), 1, d.size - 1)
+        x0, x1, y0, y1 = d[i - 1], d[i], tau[i - 1], tau[i]
+        lin = y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+        pos = x0 > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            log = np.exp(np.log(y0) + np.log(y1 / y0) * np.log(x / x0) / np.log(x1 / x0))
+        return np.where(pos, log, lin)
 
 
-def read_decay_table(path) -> DecayTable:
+def read_decay_table(path, interpolation: str = "log") -> DecayTable:
     """A ``yarko_dadt_*.out`` table: D [km], tau [Myr]."""
     rows = [r for _, r in _data_lines(path)]
     if len(rows) < 2:
@@ -282,7 +304,7 @@ def read_decay_table(path) -> DecayTable:
         raise ValueError(f"{path}: diameters must increase")
     if np.any(t[:, 1] <= 0):
         raise ValueError(f"{path}: tau must be > 0")
-    return DecayTable(t[:, 0] * KM, t[:, 1] * 1e6 * YEAR, str(path))
+    return DecayTable(t[:, 0] * KM, t[:, 1] * 1e6 * YEAR, str(path), interpolation)
 
 
 def read_yarko_list(path) -> list[Path]:

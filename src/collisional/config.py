@@ -22,6 +22,7 @@ from collisional import boulder
 from collisional.bins import Grid
 from collisional.evolution import YEAR, ModelSpec, Numerics, TailSpec
 from collisional.fragmentation import BlendedRelation, FragmentationModel
+from collisional.outcomes import TAIL_NORMALISATIONS
 from collisional.populations import (ConstantQStar, Population, PowerLawQStar, initial_from_bins,
                                      initial_from_cumulative, initial_power_law)
 
@@ -192,12 +193,13 @@ def _build(raw: dict, base: Path) -> RunConfig:
     transport = _transport(raw.get("transport"), names, path)
     numerics = _numerics(raw.get("numerics", {}))
     tail = _tail(raw.get("tail", {}))
-    frag, small_slope, sample, tabulate = _fragments(raw.get("fragments", {}))
+    frag, small_slope, tail_norm, sample, tabulate = _fragments(raw.get("fragments", {}))
     br = raw.get("breakups", {})
     _check_keys(br, {"d_min", "max_lr_fraction"}, "[breakups]")
     spec = ModelSpec(grid=grid, populations=populations, p_i=p_i, v_imp=v_imp, fragmentation=frag,
                      t_end=t_end, output_times=outs, t_start=t_start, numerics=numerics, tail=tail,
-                     transport=transport, small_slope=small_slope, sample_relation=sample, tabulate_relation=tabulate,
+                     transport=transport, small_slope=small_slope, tail_normalisation=tail_norm,
+                     sample_relation=sample, tabulate_relation=tabulate,
                      breakup_d_min=_positive(br.get("d_min", 100.0), "km", "breakups.d_min") * 1e3,
                      breakup_max_lr=_num(br.get("max_lr_fraction", 0.5), "breakups.max_lr_fraction", "in (0, 1]"))
     spec.validate()
@@ -328,10 +330,14 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
     extrapolate = False
     if "decay" in p:
         d = p["decay"]
-        _check_keys(d, {"table", "boulder_yarko", "index", "extrapolate"}, f"{where}.decay")
+        _check_keys(d, {"table", "boulder_yarko", "index", "extrapolate", "interpolation"}, f"{where}.decay")
         extrapolate = bool(d.get("extrapolate", False))
+        interp = d.get("interpolation", "log")
+        if interp not in boulder.DECAY_INTERPOLATIONS:
+            raise ValueError(f"{where}.decay.interpolation must be one of {boulder.DECAY_INTERPOLATIONS}, "
+                             f"got {interp!r}")
         if "table" in d:
-            decay = boulder.read_decay_table(path(d["table"], f"{where}.decay.table"))
+            decay = boulder.read_decay_table(path(d["table"], f"{where}.decay.table"), interp)
         elif "boulder_yarko" in d:
             listed = boulder.read_yarko_list(path(d["boulder_yarko"], f"{where}.decay.boulder_yarko"))
             i = _int(d.get("index", index + 1), f"{where}.decay.index", 1) - 1
@@ -342,7 +348,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
                 lst = Path(d["boulder_yarko"]).name
                 prefix = lst[: lst.find("yarko")] if "yarko" in lst else ""
                 f = f.parent / (prefix + f.name)
-            decay = boulder.read_decay_table(path(str(f), f"{where}.decay (listed table)"))
+            decay = boulder.read_decay_table(path(str(f), f"{where}.decay (listed table)"), interp)
         else:
             raise ValueError(f"{where}.decay needs table or boulder_yarko")
     pop_decay = None
@@ -543,7 +549,7 @@ def _tail(d: dict) -> TailSpec:
 
 def _fragments(d: dict):
     _check_keys(d, {"relation", "blend", "energy", "impact_angle", "relation_speed", "small_slope",
-                    "sample_coefficients", "tabulate"}, "[fragments]")
+                    "tail_normalisation", "sample_coefficients", "tabulate"}, "[fragments]")
     if "blend" in d:
         b = d["blend"]
         _check_keys(b, {"small", "large", "d_small", "d_large"}, "fragments.blend")
@@ -566,7 +572,10 @@ def _fragments(d: dict):
     slope = _num(d.get("small_slope", -2.5), "fragments.small_slope", "in (-3, 0)")
     if not -3.0 < slope < 0.0:
         raise ValueError(f"fragments.small_slope must be in (-3, 0), got {d['small_slope']!r}")
-    return frag, slope, bool(d.get("sample_coefficients", False)), bool(d.get("tabulate", True))
+    norm = d.get("tail_normalisation", "mass")
+    if norm not in TAIL_NORMALISATIONS:
+        raise ValueError(f"fragments.tail_normalisation must be one of {TAIL_NORMALISATIONS}, got {norm!r}")
+    return frag, slope, norm, bool(d.get("sample_coefficients", False)), bool(d.get("tabulate", True))
 
 
 def spec_summary(cfg: RunConfig) -> str:

@@ -53,10 +53,10 @@ from numba import njit, prange
 
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
-from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, _bin_of_mass,
-                                  _expand_amplitudes, _pack_tables, _tail_buffers,
+from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, TAIL_NORMALISATIONS,
+                                  _bin_of_mass, _expand_amplitudes, _pack_tables, _tail_buffers,
                                   _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
-                                  edge_powers)
+                                  edge_powers, tail_c_max)
 
 YEAR = 365.25 * 86400.0
 
@@ -169,6 +169,7 @@ class ModelSpec:
     tail: TailSpec = field(default_factory=TailSpec)
     transport: np.ndarray | None = None
     small_slope: float = DEFAULT_SMALL_SLOPE
+    tail_normalisation: str = "mass"
     integer_below: float = INTEGER_BELOW
     tabulate_relation: bool = True
     sample_relation: bool = False
@@ -202,6 +203,9 @@ class ModelSpec:
         self.output_times = np.union1d(out, [self.t_end])
         if not (-3.0 < self.small_slope < 0.0):
             raise ValueError(f"fragments.small_slope must be in (-3, 0), got {self.small_slope!r}")
+        if self.tail_normalisation not in TAIL_NORMALISATIONS:
+            raise ValueError(f"fragments.tail_normalisation must be one of {TAIL_NORMALISATIONS}, "
+                             f"got {self.tail_normalisation!r}")
         if not (0.0 < self.breakup_max_lr <= 1.0):
             raise ValueError(f"breakups.max_lr_fraction must be in (0, 1], got {self.breakup_max_lr!r}")
         self.numerics.validate()
@@ -270,13 +274,14 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 
 
 @njit(cache=True)
-def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_adding, fill, offsets,
+def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, c_max, skip_adding, fill, offsets,
                  keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, dlog,
                  jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, tab):
     """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
     the target leaves its bin (its largest remnant lands in another bin, or there is none), the
     remnant, the largest fragment and their bins, the mass per event of fragments that go below
-    the grid outside the tail walk (``head_below``: not the remnant), the cratering mass loss of a remnant that stays, ln(1 + (m_p -
+    the grid outside the tail walk (``head_below``: not the remnant; with the ejecta a tail capped at
+    ``c_max`` cannot hold, see :func:`collisional.outcomes._tail_shape`), the cratering mass loss of a remnant that stays, ln(1 + (m_p -
     M_ej)/M_t) (the shift of a staying remnant, for the edge-crossing fraction ``phi`` of
     :func:`_step_rates`), and the tail tables of :func:`collisional.outcomes._tail_tables`.
 
@@ -306,7 +311,7 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
                 placed += Mlf
                 rest = Mej - Mlf
                 if rest > 0.0:
-                    C, w, ut, qq = _tail_shape(rest / Mlf, q[i], q2)
+                    C, w, ut, qq, _ = _tail_shape(rest / Mlf, q[i], q2, c_max)
                     placed += Mlf * _mass_above(np.cbrt(me[0] / Mlf), C, qq, q2, w, ut)
             if placed > Mt[i]:
                 keep[i] = False
@@ -331,9 +336,11 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, skip_
         length = 0
         if lfb >= 0 and Mrest > 0.0:
             qi = np.round(q[i] / PURE_Q_STEP) * PURE_Q_STEP
-            jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, qi, q2, me, lfb, integer_below,
-                                                       scc, scp, sfn, sfp, sdn, sdm, sfd)
+            jlo, ja, C, tot, Kn, Km, qa, lost = _tail_tables(Mlf, Mrest, qi, q2, me, lfb, integer_below, c_max,
+                                                             scc, scp, sfn, sfp, sdn, sdm, sfd)
             jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i], qa_o[i] = jlo, ja, C, tot, Kn, Km, qa
+            if lost > 0.0:
+                head_below[i] += lost * Mlf
             length = lfb - jlo + 1
             if fill:
                 _pack_tables(scc, scp, sfn, sfp, sdn, sdm, sfd, length, tab, offsets[i])
@@ -979,6 +986,7 @@ class Engine:
                                             np.int32, np.int32, float, float, float, float, float)]
         tab = np.zeros((total, TABLE_COLUMNS))
         _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
+                     tail_c_max(self.spec.tail_normalisation),
                      bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, tab)
         return scal + [tab]
 

@@ -21,6 +21,10 @@ Fragment model (per event; D_lf the diameter of the largest fragment, u = D/D_lf
     (w = 1) holds more than M_rest, C = M_rest / (b M_lf); if a pure q law (w = 0, possible
     for -3 < q) holds less, C = M_rest / (a M_lf).
   - q >= q2 (shallow): a pure power law, C = M_rest / (a M_lf).
+  Where C > 1 (a q law from the largest fragment holds less than M_rest), the
+  "largest_fragment" normalisation keeps C = 1 and books the rest below the grid (the Boulder
+  code's ``ucrm_partition``: the law starts at the largest fragment, the rest of the ejecta
+  goes to its dust bin); the default "mass" keeps C > 1 (see :data:`TAIL_NORMALISATIONS`).
 
 Binning. The tail is walked bin by bin from D_lf downwards. Where the number of bodies that
 the ``count`` identical events put into the bins so far is below ``integer_below`` (1e4, the
@@ -52,30 +56,49 @@ INTEGER_BELOW = 1e4
 DEFAULT_SMALL_SLOPE = -2.5
 #: Fragment slopes are clipped to this range before use.
 Q_RANGE = (-20.0, -1.0)
+#: How a tail whose q law from the largest fragment holds less than M_ej - M_lf is normalised:
+#: "mass" scales the law up (C > 1) until it holds all of it; "largest_fragment" keeps
+#: N(>D_lf) = 1 (C = 1) and books the rest below the grid, as the Boulder code does.
+TAIL_NORMALISATIONS = ("mass", "largest_fragment")
+
+
+def tail_c_max(normalisation: str) -> float:
+    """The cap on the tail normalisation C of :func:`_tail_shape` for a ``normalisation``."""
+    if normalisation not in TAIL_NORMALISATIONS:
+        raise ValueError(f"tail normalisation must be one of {TAIL_NORMALISATIONS}, got {normalisation!r}")
+    return np.inf if normalisation == "mass" else 1.0
 
 
 @njit(cache=True)
-def _tail_shape(R, q, q2):
-    """Normalisation C, w = u_t^(q+3) and the turnover u_t of a fragment tail holding R M_lf."""
+def _tail_shape(R, q, q2, c_max):
+    """Normalisation C, w = u_t^(q+3), the turnover u_t of a fragment tail holding R M_lf, the
+    slope used, and the mass [units of M_lf] the tail cannot hold when C is capped at ``c_max``.
+
+    C > 1 (a pure q law scaled up, R > a) only where a q law from the largest fragment holds
+    less than R; ``c_max`` = 1 keeps N(>D_lf) = 1 there, as the Boulder code does (its
+    ``ucrm_partition`` normalises the law to the largest fragment and puts the rest of the ejecta
+    into its dust bin), and returns the rest R - a as lost; ``c_max`` = inf places all of R.
+    """
     if abs(q + 3.0) < 1e-3:               # q = -3 (a = -q/(q+3) singular): use q = -3.001
         q = -3.0 - 1e-3
     a = -q / (q + 3.0)
     b = -q2 / (q2 + 3.0)
-    if q >= q2:
-        return R / a, 0.0, 0.0, q
+    if q >= q2 or (q > -3.0 and R > a):   # a pure q law
+        C = R / a
+        if C > c_max:
+            return c_max, 0.0, 0.0, q, R - c_max * a
+        return C, 0.0, 0.0, q, 0.0
     if q < -3.0:                      # a < 0: w in [1, inf) gives masses [b, inf)
         if R >= b:
             w = (R - a) / (b - a)
-            return 1.0, w, np.exp(np.log(w) / (q + 3.0)), q
-        return R / b, 1.0, 1.0, q
-    # -3 < q < q2: a > b, w in [0, 1] gives masses [b, a]
-    if R > a:
-        return R / a, 0.0, 0.0, q
+            return 1.0, w, np.exp(np.log(w) / (q + 3.0)), q, 0.0
+        return R / b, 1.0, 1.0, q, 0.0
+    # -3 < q < q2, R <= a: a > b, w in [0, 1] gives masses [b, a]
     if R >= b:
         w = (a - R) / (a - b)
         ut = np.exp(np.log(w) / (q + 3.0)) if w > 0.0 else 0.0
-        return 1.0, w, ut, q
-    return R / b, 1.0, 1.0, q
+        return 1.0, w, ut, q, 0.0
+    return R / b, 1.0, 1.0, q, 0.0
 
 
 @njit(cache=True)
@@ -157,7 +180,7 @@ TABLE_COLUMNS = 7
 
 
 @njit(cache=True)
-def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, fp, fdn, fdm, fd):
+def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, c_max, cc, cp, fn, fp, fdn, fdm, fd):
     """Tables of one collision's fragment tail (largest fragment ``Mlf`` in bin ``lf_bin``,
     ``Mrest`` = M_ej - M_lf > 0 in the tail), for :func:`_place_tail`.
 
@@ -170,16 +193,17 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, f
     of how many identical events there are; :func:`_place_tail` chooses per bin which one
     applies. Successive edges are geometric, so u^q at the edges is a geometric sequence.
 
-    Returns (jlo, ja, C, tot, Kn, Km, qa): the tables are needed down to bin ``jlo``; in bins
+    Returns (jlo, ja, C, tot, Kn, Km, qa, lost): the tables are needed down to bin ``jlo``; in bins
     j <= ``ja`` the tail is one power law N(>m) = Kn m^(qa/3) - C of the mass m (qa = q2 below
     the turnover u_t, or qa = q for a pure power law, q >= q2, below the largest fragment's
     bin): the number in bin j is Kn (E_j - E_j+1) and the mass Km (F_j+1 - F_j), with
     E_j = m_j^(qa/3), F_j = m_j^((qa+3)/3) at the mass edges m_j (ja = -1: no such bins; see
-    :func:`edge_powers`). ``tot`` is the tail's mass [units of M_lf] and C its normalisation
-    (see :func:`_tail_shape`).
+    :func:`edge_powers`). ``tot`` is the tail's mass [units of M_lf] and C its normalisation,
+    ``lost`` the mass [units of M_lf] a tail capped at ``c_max`` cannot hold (see
+    :func:`_tail_shape`).
     """
     R = Mrest / Mlf
-    C, w, ut, q = _tail_shape(R, q, q2)
+    C, w, ut, q, lost = _tail_shape(R, q, q2, c_max)
     a_q = -q / (q + 3.0)
     b_q = -q2 / (q2 + 3.0)
     tot = _mass_above(0.0, C, q, q2, w, ut)
@@ -256,7 +280,7 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, cc, cp, fn, f
         Kn = nt * np.exp(-q2 / 3.0 * np.log(s3))
         Km = Mlf * C * b_q * w * np.exp(-(q2 + 3.0) / 3.0 * np.log(s3))
     jlo = 0 if ja < 0 else min(ja + 1, jf)
-    return jlo, ja, C, tot, Kn, Km, qa
+    return jlo, ja, C, tot, Kn, Km, qa, lost
 
 
 @njit(cache=True)
@@ -377,7 +401,7 @@ def edge_powers(medges, qa):
 
 
 @njit(cache=True)
-def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain_n, gain_m):
+def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, c_max, count, gain_n, gain_m):
     """Fragments of ``count`` identical collisions added to ``gain_n``/``gain_m`` (per bin), the
     reference path of :func:`fragment_bins` (the time loop precomputes the same tables once per
     pair of bins and calls :func:`_place_tail` itself).
@@ -386,7 +410,8 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
     the bin keeps its body and gains the net mass m_p - M_ej (``stays`` True); otherwise the
     remnant is added as a body to its bin. Returns (M_lr, lr_bin, M_lf, below, stays) of one
     event: lr_bin -2 if there is no remnant, -1 if it lies below the smallest bin; ``below`` is
-    the mass of one event below the smallest bin.
+    the mass of one event below the smallest bin (with the ejecta a tail capped at ``c_max``
+    cannot hold, see :func:`_tail_shape`).
     """
     Mlr, Mlf, Mej = _remnant(Mt, mp, flr, flf)
     Mrest = Mej - Mlf
@@ -418,8 +443,8 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
         return Mlr, lr_bin, Mlf, below, stays
     m = lf + 1
     cc, cp, fn, fp, fdn, fdm, fd = _tail_buffers(m)
-    jlo, ja, C, tot, Kn, Km, qa = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, cc, cp, fn, fp, fdn,
-                                               fdm, fd)
+    jlo, ja, C, tot, Kn, Km, qa, lost = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, c_max, cc, cp,
+                                                     fn, fp, fdn, fdm, fd)
     E = np.empty((1, medges.size))
     F = np.empty((1, medges.size))
     for j in range(medges.size):
@@ -432,7 +457,7 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, count, gain
     b = _place_tail(count, count, Mlf, lf, jlo, ja, C, tot, Kn, Km, 0, tab, medges, E, F, 0, integer_below, gain_n,
                     gain_m, amp_n, amp_m)
     _expand_amplitudes(amp_n[0], amp_m[0], E[0], F[0], gain_n, gain_m)
-    return Mlr, lr_bin, Mlf, below + b / count, stays
+    return Mlr, lr_bin, Mlf, below + b / count + lost * Mlf, stays
 
 
 @dataclass(frozen=True)
@@ -462,9 +487,10 @@ class Outcome:
 
 
 def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_slope=DEFAULT_SMALL_SLOPE,
-                  integer_below=INTEGER_BELOW) -> Outcome:
+                  integer_below=INTEGER_BELOW, normalisation="mass") -> Outcome:
     """Place one collision's outcome (mass fractions ``f_lr``, ``f_lf`` of M_tot and cumulative
-    slope ``q``) into bins with mass edges ``mass_edges`` [kg] (n + 1, increasing)."""
+    slope ``q``) into bins with mass edges ``mass_edges`` [kg] (n + 1, increasing).
+    ``normalisation``: one of :data:`TAIL_NORMALISATIONS` (see there)."""
     M_target, m_projectile = float(M_target), float(m_projectile)
     if not (M_target > 0 and m_projectile >= 0 and np.isfinite(M_target + m_projectile)):
         raise ValueError("M_target must be > 0 kg and m_projectile >= 0 kg")
@@ -478,15 +504,16 @@ def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_sl
     medges = np.ascontiguousarray(mass_edges, dtype=np.float64)
     if medges.ndim != 1 or medges.size < 2 or np.any(np.diff(medges) <= 0):
         raise ValueError("mass_edges must be a 1-D increasing array of at least 2 edges")
+    c_max = tail_c_max(normalisation)
     qc = float(np.clip(q, *Q_RANGE))
     n = medges.size - 1
     gn, gm = np.zeros(n), np.zeros(n)
     Mlr, lr_bin, Mlf, below, _ = _event(M_target, m_projectile, float(f_lr), float(f_lf), qc, float(small_slope),
-                                        medges, -1, float(integer_below), 1.0, gn, gm)
+                                        medges, -1, float(integer_below), c_max, 1.0, gn, gm)
     Mtot = M_target + m_projectile
     Mej = Mtot - Mlr
     if Mlf > 0 and Mej - Mlf > 0:
-        C, _, ut, _ = _tail_shape((Mej - Mlf) / Mlf, qc, float(small_slope))
+        C, _, ut, _, _ = _tail_shape((Mej - Mlf) / Mlf, qc, float(small_slope), c_max)
     else:
         C, ut = 0.0, 0.0
     return Outcome(gn, gm, float(Mlr), int(lr_bin), float(Mlf), float(below), Mtot, qc, float(C), float(ut))

@@ -261,8 +261,25 @@ class Morbidelli2009(Relation):
                                   "tail to the mass budget instead")
 
 
+class Vernazza2018(Morbidelli2009):
+    """Morbidelli et al. (2009) with the largest fragment of Vernazza et al. (2018, A&A 618,
+    A154), Appendix A: M_lf/M_tot = 8e-3 x^1.4 exp(-(x/3)^1.6) (limited to 1 - M_lr); M_lr and
+    q as :class:`Morbidelli2009`. This is what the Boulder code (github.com/miroslavbroz/boulder
+    6162461, ``ucrm_ejecta_mass.f``) uses for targets above 100 km. Below x = 1 its M_lf is
+    smaller than Morbidelli et al.'s (0.4 times at x = 0.1).
+    """
+
+    name = "vernazza2018"
+
+    def largest_fragment(self, x, v_imp):
+        x, _ = _x_and_v(x, v_imp)
+        lf = 8e-3 * np.power(x, 1.4) * np.exp(-np.power(x / 3.0, 1.6))
+        return _out(np.minimum(lf, 1.0 - np.asarray(self.largest_remnant(x, v_imp))))
+
+
 # --------------------------------------------------------------------------------------------
-_REGISTRY: dict[str, object] = {"sevecek2017": Sevecek2017, "morbidelli2009": Morbidelli2009}
+_REGISTRY: dict[str, object] = {"sevecek2017": Sevecek2017, "morbidelli2009": Morbidelli2009,
+                                "vernazza2018": Vernazza2018}
 _METHODS = ("largest_remnant", "largest_fragment", "slope", "constant")
 
 
