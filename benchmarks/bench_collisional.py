@@ -17,13 +17,14 @@ Boulder code's five-seed band (and the 4 Gyr main-belt seed's CPU time).
     PYTHONPATH=src python benchmarks/bench_collisional.py accuracy --t-end 500 --seeds 3 [--cases limits bins]
     PYTHONPATH=src python benchmarks/bench_collisional.py band [--seeds 1 2 3 4 5] [--boulder-ob DIR] [--gyr4]
         [--limits MAX_LOSS TARGET_LOSS MAX_COURANT] [--save FILE.csv]
-    PYTHONPATH=src python benchmarks/bench_collisional.py scatter A.csv B.csv
+    PYTHONPATH=src python benchmarks/bench_collisional.py scatter A.csv B.csv|boulder
 
 (band: the example's own step limits unless --limits; the mean and relative standard deviation
 of each quantity over the seeds are printed below the table; --save writes seed, CPU s, steps and
-the six N(>=D) per seed. scatter: two such files, mean and standard deviation of each N(>=D), the
-variance ratio with its two-sided F-test and the Brown-Forsythe test (Levene's with medians,
-robust to an outlying seed).)
+the six N(>=D) per seed; each seed is also judged against the band of the Boulder code's 15 seeds.
+scatter: two such files ("boulder": the Boulder code's 15 seeds), mean and standard deviation of
+each N(>=D), the variance ratio with its two-sided F-test and the Brown-Forsythe test (Levene's
+with medians, robust to an outlying seed).)
 """
 from __future__ import annotations
 
@@ -54,6 +55,19 @@ BOULDER_1P4GYR = [[1567752.7, 9939.2, 219.4, 5556.7, 25.1, 1.0],
                   [1150008.1, 10171.6, 228.9, 7218.0, 30.7, 1.0],
                   [1154977.5, 9981.7, 220.5, 5809.4, 37.1, 1.0],
                   [1323816.9, 10071.9, 219.7, 5615.2, 31.4, 1.0]]
+#: The same for seeds -6 ... -15 (the same build and inputs; issue 11, session 4): the Boulder
+#: code's own seed-to-seed scatter, against which its five-seed band is narrow (at MB 10 km 8 of
+#: these 10 seeds lie outside it; none lies inside it at all six points).
+BOULDER_1P4GYR_MORE = [[1830256.5, 10753.4, 218.4, 5712.8, 31.9, 1.0],
+                       [1116997.6, 9847.6, 219.8, 6381.1, 25.7, 1.0],
+                       [1235920.8, 10943.9, 219.7, 8482.9, 28.4, 1.0],
+                       [1432555.3, 9669.7, 222.5, 5977.6, 35.2, 1.0],
+                       [1302857.3, 10373.2, 222.9, 5788.7, 28.9, 1.0],
+                       [1054889.4, 10127.3, 228.1, 7854.3, 32.8, 1.0],
+                       [1495051.2, 11257.7, 229.0, 6087.0, 29.6, 1.0],
+                       [1576162.2, 10977.7, 223.7, 5552.1, 32.6, 1.0],
+                       [1088248.9, 10091.2, 224.0, 6757.9, 38.9, 1.0],
+                       [1427859.5, 10679.2, 221.4, 5418.7, 32.9, 1.0]]
 
 #: Before issue 11 (commit 6a40dd1): seed 1 of examples/main_belt_flora.toml, CPU seconds
 #: (time.process_time, NUMBA_NUM_THREADS=1, numba caches warm), 2 cores shared with a 2-thread job.
@@ -186,13 +200,17 @@ def distance_to_band(v, lo, hi):
 def band(args):
     b = boulder_band(args.boulder_ob)
     lo, hi = b.min(axis=0), b.max(axis=0)
+    b15 = np.vstack([b, BOULDER_1P4GYR_MORE]) if args.boulder_ob is None else b
+    lo15, hi15 = b15.min(axis=0), b15.max(axis=0)
     cols = [f"MB {d:g} km" for d in D_KM] + [f"F {d:g} km" for d in D_KM]
     print(f"# main belt + Flora, 1.4 Gyr, Boulder band from {b.shape[0]} seeds; CPU s = user + system "
           f"of this process (NUMBA_NUM_THREADS as set), after a 10 Myr warm-up run")
     print("| seed | CPU s (before: %.1f) | steps | worst step mass error | " % BEFORE["cpu_s_per_seed"]
-          + " | ".join(cols) + " | outside the band |")
-    print("|---" * (5 + len(cols)) + "|")
-    print("| Boulder band | 70-82 (Fortran) | | | " + " | ".join(f"{a:.4g}-{c:.4g}" for a, c in zip(lo, hi)) + " | |")
+          + " | ".join(cols) + f" | outside the band | outside the {b15.shape[0]}-seed band |")
+    print("|---" * (6 + len(cols)) + "|")
+    print("| Boulder band | 70-82 (Fortran) | | | " + " | ".join(f"{a:.4g}-{c:.4g}" for a, c in zip(lo, hi)) + " | | |")
+    print(f"| Boulder, {b15.shape[0]} seeds | | | | " + " | ".join(f"{a:.4g}-{c:.4g}" for a, c in zip(lo15, hi15))
+          + " | | |")
     cpus, vals, steps = [], [], []
     for seed in args.seeds:
         cpu, res, run = whole_run(EXAMPLE, seed, args.limits)
@@ -200,18 +218,21 @@ def band(args):
         steps.append(res.stats["steps"])
         v = np.concatenate([run.cumulative_at(p, "final", np.array(D_KM) * 1e3) for p in run.populations])
         vals.append(v)
-        dist = distance_to_band(v, lo, hi)
-        out = ", ".join(f"{c} {100 * d:+.1f}%" for c, d in zip(cols, dist) if d != 0) or "none"
+        out, out15 = (", ".join(f"{c} {100 * d:+.1f}%" for c, d in zip(cols, distance_to_band(v, a, z)) if d != 0)
+                      or "none" for a, z in ((lo, hi), (lo15, hi15)))
         print(f"| {seed} | {cpu:.2f} | {res.stats['steps']} | {res.stats['worst_step_mass_error']:.1e} | "
-              + " | ".join(f"{x:.4g}" for x in v) + f" | {out} |", flush=True)
+              + " | ".join(f"{x:.4g}" for x in v) + f" | {out} | {out15} |", flush=True)
     vals = np.array(vals)
     if args.save:
         np.savetxt(args.save, np.column_stack([args.seeds, cpus, steps, vals]), delimiter=",",
                    header="seed,cpu_s,steps," + ",".join(cols), fmt="%.10g")
-    print("| mean | %.2f | | | " % np.mean(cpus) + " | ".join(f"{x:.4g}" for x in vals.mean(axis=0)) + " | |")
+    print("| mean | %.2f | | | " % np.mean(cpus) + " | ".join(f"{x:.4g}" for x in vals.mean(axis=0)) + " | | |")
     if len(vals) > 1:
         print("| rel. std | | | | " + " | ".join(f"{100 * x:.1f}%" for x in vals.std(axis=0, ddof=1) / vals.mean(axis=0))
-              + " | |")
+              + " | | |")
+    print(f"| Boulder, {b15.shape[0]} seeds: mean | | | | " + " | ".join(f"{x:.4g}" for x in b15.mean(axis=0)) + " | | |")
+    print("| Boulder: rel. std | | | | " + " | ".join(
+        f"{100 * x:.1f}%" for x in b15.std(axis=0, ddof=1) / b15.mean(axis=0)) + " | | |")
     print(f"\nCPU s per seed: before {BEFORE['cpu_s_per_seed']:.1f}, after {np.mean(cpus):.2f} "
           f"(min {np.min(cpus):.2f}, max {np.max(cpus):.2f}): {BEFORE['cpu_s_per_seed'] / np.mean(cpus):.1f}x")
     if args.gyr4:
@@ -222,14 +243,20 @@ def band(args):
 
 def scatter(args):
     from scipy import stats
-    a, b = (np.loadtxt(f, delimiter=",", ndmin=2) for f in (args.a, args.b))
+    def load(f):            # "boulder": the Boulder code's 15 seeds (no CPU s or steps recorded here)
+        if f == "boulder":
+            v = np.vstack([BOULDER_1P4GYR, BOULDER_1P4GYR_MORE])
+            return np.column_stack([np.arange(1, len(v) + 1), np.zeros(len(v)), np.zeros(len(v)), v])
+        return np.loadtxt(f, delimiter=",", ndmin=2)
+    a, b = load(args.a), load(args.b)
     cols = [f"MB {d:g} km" for d in D_KM] + [f"F {d:g} km" for d in D_KM]
-    print(f"# A = {args.a} ({len(a)} seeds, steps {a[:, 2].min():.0f}-{a[:, 2].max():.0f}, "
-          f"CPU s mean {a[:, 1].mean():.2f}), B = {args.b} ({len(b)} seeds, steps "
-          f"{b[:, 2].min():.0f}-{b[:, 2].max():.0f}, CPU s mean {b[:, 1].mean():.2f})")
-    print("| N(>=D) | A mean | A s.d. (rel.) | B mean | B s.d. (rel.) | var B / var A | F-test p | "
-          "Brown-Forsythe p |")
-    print("|---|---|---|---|---|---|---|---|")
+    def about(name, x):
+        run = f", steps {x[:, 2].min():.0f}-{x[:, 2].max():.0f}, CPU s mean {x[:, 1].mean():.2f}" if x[:, 2].any() else ""
+        return f"{name} ({len(x)} seeds{run})"
+    print(f"# A = {about(args.a, a)}, B = {about(args.b, b)}")
+    print("| N(>=D) | A mean | A s.d. (rel.) | B mean | B s.d. (rel.) | B mean / A mean (Welch p) | var B / var A | "
+          "F-test p | Brown-Forsythe p |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for j, c in enumerate(cols):
         x, y = a[:, 3 + j], b[:, 3 + j]
         if x.std() == 0 and y.std() == 0:
@@ -238,9 +265,10 @@ def scatter(args):
         cdf = stats.f.cdf(ratio, len(y) - 1, len(x) - 1)
         p_f = 2 * min(cdf, 1 - cdf)
         p_bf = stats.levene(x, y, center="median").pvalue
+        p_t = stats.ttest_ind(x, y, equal_var=False).pvalue
         print(f"| {c} | {x.mean():.4g} | {x.std(ddof=1):.3g} ({100 * x.std(ddof=1) / x.mean():.1f}%) | "
-              f"{y.mean():.4g} | {y.std(ddof=1):.3g} ({100 * y.std(ddof=1) / y.mean():.1f}%) | {ratio:.2f} | "
-              f"{p_f:.3f} | {p_bf:.3f} |")
+              f"{y.mean():.4g} | {y.std(ddof=1):.3g} ({100 * y.std(ddof=1) / y.mean():.1f}%) | "
+              f"{y.mean() / x.mean():.3f} ({p_t:.3f}) | {ratio:.2f} | {p_f:.3f} | {p_bf:.3f} |")
 
 
 def main():
@@ -266,7 +294,7 @@ def main():
     b.add_argument("--save", help="write seed, CPU s, steps and the six N(>=D) per seed to this CSV file")
     sc = sub.add_parser("scatter")
     sc.add_argument("a", help="CSV file of band --save")
-    sc.add_argument("b", help="CSV file of band --save")
+    sc.add_argument("b", help="CSV file of band --save, or 'boulder' (the Boulder code's 15 seeds)")
     args = ap.parse_args()
     {"timing": timing, "accuracy": accuracy, "band": band, "scatter": scatter}[args.what](args)
 
