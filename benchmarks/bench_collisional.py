@@ -18,13 +18,15 @@ Boulder code's five-seed band (and the 4 Gyr main-belt seed's CPU time).
     PYTHONPATH=src python benchmarks/bench_collisional.py band [--seeds 1 2 3 4 5] [--boulder-ob DIR] [--gyr4]
         [--limits MAX_LOSS TARGET_LOSS MAX_COURANT] [--save FILE.csv]
     PYTHONPATH=src python benchmarks/bench_collisional.py scatter A.csv B.csv|boulder
+    PYTHONPATH=src python benchmarks/bench_collisional.py decompose [--seeds 1 2 3] [--d 10] [--classes 10 20 50 100 200]
 
 (band: the example's own step limits unless --limits; the mean and relative standard deviation
 of each quantity over the seeds are printed below the table; --save writes seed, CPU s, steps and
 the six N(>=D) per seed; each seed is also judged against the band of the Boulder code's 15 seeds.
 scatter: two such files ("boulder": the Boulder code's 15 seeds), mean and standard deviation of
 each N(>=D), the variance ratio with its two-sided F-test and the Brown-Forsythe test (Levene's
-with medians, robust to an outlying seed).)
+with medians, robust to an outlying seed). decompose: which collisions make the main belt's
+N(>=D) differ between seeds, see its docstring.)
 """
 from __future__ import annotations
 
@@ -37,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from collisional.config import load_config
-from collisional.evolution import Engine
+from collisional.evolution import YEAR, Engine
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "main_belt_flora.toml"
@@ -241,6 +243,82 @@ def band(args):
               f"worst step mass error {res.stats['worst_step_mass_error']:.1e}")
 
 
+class _ShockEngine(Engine):
+    """Engine that adds up, per accepted step, the shock (count - rate dt) g of every pair whose
+    collision changes the number ``g`` of main-belt bodies in the bins from ``k_min`` up (see
+    :func:`decompose`), by the target's diameter class."""
+
+    def __init__(self, spec, k_min, classes):
+        super().__init__(spec)
+        pt = self.outcomes()
+        g = np.zeros(pt.tp.size)
+        for i in np.flatnonzero(pt.tp == 0):          # main-belt targets
+            p, K, G, lr, lf, st, o, rows = (pt.pi[i, c] for c in (1, 2, 4, 5, 6, 10, 11, 12))
+            v = 0.0
+            if not st:                                 # the target leaves its bin, its remnant lands at lr
+                v += float(lr >= k_min) - float(K >= k_min)
+            v -= float(p == 0 and G >= k_min)          # the projectile
+            if lf >= k_min:                            # the largest fragment and the floored tail groups
+                tab = pt.tab[o:o + rows]
+                v += 1 + tab[:, 4][tab[:, 6] >= k_min].sum()
+            g[i] = v
+        self.sel = np.flatnonzero(g)
+        self.g = g[self.sel]
+        self.cls = np.digitize(pt.Dt[self.sel], classes) - 1
+        self.shock = np.zeros(len(classes) - 1)
+        self.big = []
+
+    def _draw(self, rng, rate, phi, active, lam_dec, N, t, dt):
+        out = super()._draw(rng, rate, phi, active, lam_dec, N, t, dt)
+        self._last = (rate[self.sel] * dt, out[0][self.sel], t)
+        return out
+
+    def _record_breakups(self, out, pt, counts, t, dt):        # called once per accepted step
+        lam, c, _ = self._last
+        np.add.at(self.shock, self.cls, (c - lam) * self.g)
+        for j in np.flatnonzero((c > 0) & (np.abs(self.g) > 300)):
+            i = self.sel[j]
+            self.big.append((t / (1e6 * YEAR), pt.Dt[i] / 1e3, pt.Dp[i] / 1e3, self.g[j], bool(pt.stays[i])))
+        super()._record_breakups(out, pt, counts, t, dt)
+
+
+def decompose(args):
+    """Where the seed-to-seed scatter of the main belt's N(>=D) comes from: per seed, the shock
+    sum over accepted steps of (count - rate dt) g per target class (g: the net change of the
+    number of main-belt bodies in the bins at D >= ``--d`` per collision of a pair; fragments
+    counted as the floored walk places one event's), its correlation with N(>=D) at the end,
+    and the collisions with |g| > 300."""
+    from collisional.io import Run
+    raw = tomllib.loads(EXAMPLE.read_text())
+    raw["run"]["output"] = ""
+    cfg = load_config(raw, base_dir=EXAMPLE.parent)
+    edges = cfg.spec.grid.edges
+    k_min = int(np.searchsorted(edges, args.d * 1e3 * (1 - 1e-9)))
+    classes = [0.0] + [c * 1e3 for c in args.classes] + [np.inf]
+    names = [f"{a / 1e3:g}-{b / 1e3:g} km" for a, b in zip(classes[:-1], classes[1:])]
+    print(f"# main belt + Flora, 1.4 Gyr: shock of N(>= {edges[k_min] / 1e3:.3g} km, bins {k_min}+) per target class")
+    print("| seed | N(>=D) at the end | " + " | ".join(names) + " | collisions with abs(g) > 300 (t Myr, D_t, d, g) |")
+    print("|---" * (3 + len(names)) + "|")
+    finals, shocks = [], []
+    for seed in args.seeds:
+        eng = _ShockEngine(cfg.spec, k_min, classes)
+        res = eng.run(seed)
+        v = float(Run.from_results([res], cfg).cumulative_at(0, "final", [args.d * 1e3])[0])
+        finals.append(v), shocks.append(eng.shock.copy())
+        big = ", ".join(f"({t:.0f}, {a:.0f}, {b:.0f}, {gg:.0f}{'' if st else ', leaves'})" for t, a, b, gg, st in eng.big)
+        print(f"| {seed} | {v:.5g} | " + " | ".join(f"{x:.0f}" for x in eng.shock) + f" | {big} |", flush=True)
+    f, sh = np.array(finals), np.array(shocks)
+    if len(f) > 2:
+        print("| s.d. | %.0f (%.1f%%) | " % (f.std(ddof=1), 100 * f.std(ddof=1) / f.mean())
+              + " | ".join(f"{x:.0f}" for x in sh.std(axis=0, ddof=1)) + " | |")
+        corr = [np.corrcoef(f, sh[:, j])[0, 1] if sh[:, j].std() > 0 else np.nan for j in range(sh.shape[1])]
+        print("| correlation with N(>=D) | | " + " | ".join(f"{c:+.2f}" for c in corr) + " | |")
+        tot = sh.sum(axis=1)
+        slope = np.polyfit(tot, f, 1)[0]
+        print(f"\nsummed shock: s.d. {tot.std(ddof=1):.0f}, correlation {np.corrcoef(f, tot)[0, 1]:+.2f}, "
+              f"regression slope {slope:.2f} (the share of injected bodies still there at the end)")
+
+
 def scatter(args):
     from scipy import stats
     def load(f):            # "boulder": the Boulder code's 15 seeds (no CPU s or steps recorded here)
@@ -292,11 +370,16 @@ def main():
     b.add_argument("--limits", type=float, nargs=3, metavar=("MAX_LOSS", "TARGET_LOSS", "MAX_COURANT"),
                    help="step limits instead of the examples' (the defaults of Numerics: 0.2 0.1 0.5)")
     b.add_argument("--save", help="write seed, CPU s, steps and the six N(>=D) per seed to this CSV file")
+    dc = sub.add_parser("decompose")
+    dc.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    dc.add_argument("--d", type=float, default=10.0, help="diameter [km]: the bins from the first lower edge >= it")
+    dc.add_argument("--classes", type=float, nargs="+", default=[10, 20, 50, 100, 200],
+                    help="target-diameter class edges [km]")
     sc = sub.add_parser("scatter")
     sc.add_argument("a", help="CSV file of band --save")
     sc.add_argument("b", help="CSV file of band --save, or 'boulder' (the Boulder code's 15 seeds)")
     args = ap.parse_args()
-    {"timing": timing, "accuracy": accuracy, "band": band, "scatter": scatter}[args.what](args)
+    {"timing": timing, "accuracy": accuracy, "band": band, "scatter": scatter, "decompose": decompose}[args.what](args)
 
 
 if __name__ == "__main__":
