@@ -1,4 +1,5 @@
 """The ``breakups`` command line: --version, --help and ``breakups relations``."""
+import os
 import subprocess
 import sys
 
@@ -54,3 +55,27 @@ def test_console_entry_point_runs():
     env = dict(os.environ, PYTHONPATH=str(Path(breakups.__file__).parents[1]))
     res = subprocess.run([sys.executable, "-m", "breakups.cli", "--help"], capture_output=True, text=True, env=env)
     assert res.returncode == 0 and "relations" in res.stdout
+
+
+def test_the_command_prefers_openmp_unless_the_user_chose(monkeypatch):
+    """breakups.threading_layer: the command puts OpenMP before TBB (numba/numba#10556 hangs at
+    exit) in numba's config and in the environment its spawned workers inherit; a user's choice
+    is left alone."""
+    import numba
+
+    from breakups.threading_layer import prefer_openmp
+
+    before = list(numba.config.THREADING_LAYER_PRIORITY)
+    try:
+        monkeypatch.delenv("NUMBA_THREADING_LAYER", raising=False)
+        monkeypatch.delenv("NUMBA_THREADING_LAYER_PRIORITY", raising=False)
+        prefer_openmp()
+        assert numba.config.THREADING_LAYER_PRIORITY == ["omp", "tbb", "workqueue"]
+        assert os.environ["NUMBA_THREADING_LAYER_PRIORITY"] == "omp tbb workqueue"
+        numba.config.THREADING_LAYER_PRIORITY = before
+        monkeypatch.setenv("NUMBA_THREADING_LAYER_PRIORITY", "tbb omp workqueue")
+        prefer_openmp()
+        assert numba.config.THREADING_LAYER_PRIORITY == before
+        assert os.environ["NUMBA_THREADING_LAYER_PRIORITY"] == "tbb omp workqueue"
+    finally:
+        numba.config.THREADING_LAYER_PRIORITY = before

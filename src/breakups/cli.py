@@ -47,6 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from breakups.threading_layer import prefer_openmp
+
+    prefer_openmp()
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:
