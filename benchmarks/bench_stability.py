@@ -33,11 +33,20 @@ tiny-projectile: the paper's smallest projectile (d = 293 m, 5 km/s, 45 deg) on 
 count, its particle mass over the target's, the damaged target mass fraction, the target's
 momentum along the impact over the projectile's, and the energy partition (diagnostics).
 
+hard-impacts: the supercatastrophic impact (d = 1.848 km at 7 km/s, 45 deg, on 10 km of --n-target
+particles, to --t-handoff, then the hand-off, the fast reaccumulation and the catalog): SPH steps,
+energy error, largest h over the initial largest, NaN check, whether a largest remnant exists,
+the largest body's mass fraction, fragments, wall time per stage. Grazing impacts (d = 1.848 km at
+5 km/s, phi = 75, 80, 85 deg, --grazing-n target particles, 1000 impactor particles, to 1 s) with
+both placements of the impactor: the geometric and the run's miss (tests/test_sph_hard_impacts.py,
+``grazing_figures``), energy error, largest h.
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py hard-impacts [--n-target 2000] [--grazing-n 1000 4000]
 """
 from __future__ import annotations
 
@@ -228,6 +237,58 @@ def tiny_projectile(args):
               f"{ep['total']:>7.4f}")
 
 
+def hard_impacts(args):
+    import tempfile
+    import time
+    import warnings
+    from pathlib import Path
+
+    from sph.config import FragmentationConfig, Scene
+    from sph.fragmentation import FragmentationRun, prepare
+    from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
+    from sph.snapshots import read_snapshot
+    from test_sph_hard_impacts import grazing_figures, run_checks
+
+    frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=7e3, phi=45.0, n_target=args.n_target),
+                               t_handoff=args.t_handoff, seed=1)
+    with tempfile.TemporaryDirectory(prefix="bench_hard_") as d:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run = run_impact(ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation()), d,
+                             progress=False, log=lambda m: None)
+        snap = read_snapshot(Path(d) / "impact.h5")
+    st, H = snap.state, snap.diagnostics
+    E = np.asarray(H["kinetic_energy"]) + np.asarray(H["internal_energy"])
+    st0, _, _ = prepare(frag)
+    finite = all(np.all(np.isfinite(a)) for a in (st.x, st.v, st.rho, st.u, st.h, st.S, st.damage))
+    cat = run.catalog
+    print(f"supercatastrophic: d = 1.848 km, 7 km/s, 45 deg, {st.n} particles, t_handoff {args.t_handoff:g} s: "
+          f"{len(E) - 1} steps, energy error {np.abs(E - E[0]).max() / E[0]:.2e}, h_max/h0_max "
+          f"{st.h.max() / st0.h.max():.2f}, finite {finite}, fully damaged target "
+          f"{(st.damage[st.body == 0] > 0.99).mean():.3f}")
+    print(f"  catalog: largest remnant exists {cat.largest_remnant_exists}, largest body {cat.mass[0] / cat.total_mass:.4f} "
+          f"M_tot, second {cat.mass[1] / cat.total_mass:.4f}, {cat.n_fragments} fragments, vapour "
+          f"{cat.vapour_mass / cat.total_mass:.3f}; wall " + ", ".join(f"{k} {v:.0f} s" for k, v in run.timings.items()))
+    print("grazing: d = 1.848 km at 5 km/s, 1000 impactor particles, t = 1 s")
+    print(f"{'N_t':>5} {'placement':>16} {'phi':>4} {'phi_b':>6} {'area':>7} {'geometric':>9} {'decel.':>7} "
+          f"{'reach':>6} {'KE lost':>7} {'dE/E':>8} {'h/h0':>5} {'steps':>6} {'wall s':>6}")
+    for n in args.grazing_n:
+        for placement in ("impact_parameter", "line_of_centres"):
+            for phi in (75.0, 80.0, 85.0):
+                cfg = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=5e3, phi=phi, n_target=n, n_impactor=1000,
+                                                      placement=placement), t_handoff=1.0, seed=1)
+                t0 = time.perf_counter()
+                r = FragmentationRun(cfg)
+                start = r.solver.state()
+                end = r.run(progress=False)
+                c, f = run_checks(r), grazing_figures(start, end, 5e3)
+                print(f"{n:>5} {placement:>16} {phi:>4g} {f['phi_b']:>6.2f} {f['area']:>7.4f} {f['geometric']:>9.4f} "
+                      f"{f['decelerated']:>7.3f} {f['reach']:>6.3f} {f['ke_lost']:>7.4f} {c['energy_error']:>8.1e} "
+                      f"{c['h_max'] / start.h.max():>5.2f} {c['steps']:>6} {time.perf_counter() - t0:>6.0f}", flush=True)
+            if n != args.grazing_n[0]:
+                break
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -243,9 +304,13 @@ def main():
     sub.add_parser("tensile")
     t = sub.add_parser("tiny-projectile")
     t.add_argument("--n-target", type=int, default=2000)
+    h = sub.add_parser("hard-impacts")
+    h.add_argument("--n-target", type=int, default=2000)
+    h.add_argument("--t-handoff", type=float, default=10.0)
+    h.add_argument("--grazing-n", type=int, nargs="+", default=[1000, 4000])
     args = ap.parse_args()
     {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
-     "tensile": tensile, "tiny-projectile": tiny_projectile}[args.what](args)
+     "tensile": tensile, "tiny-projectile": tiny_projectile, "hard-impacts": hard_impacts}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ EOS_CHOICES = ("tillotson", "ideal_gas")
 RATE_LAWS = ("cbrt_n", "independent", "linear_n")
 CRACK_SPEEDS = ("longitudinal", "longitudinal_local", "eos")
 LATTICES = ("random", "aligned")
+PLACEMENTS = ("line_of_centres", "impact_parameter")
 CRITERIA = ("courant", "density", "energy", "stress", "damage")
 #: Fewest impactor particles a run accepts (scene.n_impactor, scene.impactor_min_particles): one
 #: particle gives the target 25 % more momentum than 13 to 1000 do (docs/performance.md, "sph: a
@@ -78,7 +79,11 @@ class Scene:
     :data:`PAPER_IMPACTOR_PARTICLES` particles makes the run warn (:func:`sph.fragmentation.prepare`).
     ``lattice``: "random" (default) turns the target's and the impactor's HCP lattices by
     rotations drawn from the run's seed; "aligned" keeps them on the axes
-    (:func:`sph.initial.lattice_rotations` says why).
+    (:func:`sph.initial.lattice_rotations` says why). ``placement``: where the impactor starts
+    (:func:`sph.initial.impact_scene`): "line_of_centres" (default) at the contact distance
+    along the line at phi, which adds about half a target lattice spacing times sin phi to the
+    impact parameter; "impact_parameter" keeps b = (R + r) sin phi of Eqs. (18)-(19), which
+    matters at grazing angles.
     """
 
     D_pb: float = 10e3
@@ -92,6 +97,7 @@ class Scene:
     impactor_min_particles: int = 100
     qd_star_law: str = "benz_asphaug_1999"
     lattice: str = "random"
+    placement: str = "line_of_centres"
 
     def __post_init__(self):
         _set(self, "D_pb", float(positive(self.D_pb, "m", "scene.D_pb")))
@@ -114,6 +120,7 @@ class Scene:
                     raise ValueError(f"scene.{name} must be an integer >= {IMPACTOR_PARTICLE_FLOOR} (fewer particles do "
                                      f"not resolve the projectile), got {getattr(self, name)}")
         _choice(self.lattice, "scene.lattice", LATTICES)
+        _choice(self.placement, "scene.placement", PLACEMENTS)
         if self.q_ratio is not None or self.q_eff_ratio is not None:
             from fits.energy import QD_LAWS
             if isinstance(self.qd_star_law, str) and self.qd_star_law not in QD_LAWS:

@@ -80,7 +80,7 @@ def prepare(config: FragmentationConfig):
     rotations = lattice_rotations(config.seed) if sc.lattice == "random" else None
     state = impact_scene(sc.D_pb, d_proj, sc.v_imp, sc.phi, sc.n_target, sc.n_impactor,
                          config.material.density, config.numerics.eta, sc.impactor_min_particles,
-                         rotations=rotations)
+                         rotations=rotations, placement=sc.placement)
     n_imp = int(np.count_nonzero(state.body == IMPACTOR))
     if n_imp < PAPER_IMPACTOR_PARTICLES:
         warnings.warn(f"scene: the projectile (d = {d_proj:g} m) has only {n_imp} particles, fewer than the paper's "

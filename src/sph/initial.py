@@ -135,12 +135,18 @@ def impactor_particles(n_target: int, D_pb: float, d_proj: float, minimum: int =
 
 def impact_scene(D_pb: float, d_proj: float, v_imp: float, phi_deg: float, n_target: int,
                  n_impactor: int | None, density: float, eta: float,
-                 impactor_min_particles: int = 100, rotations=None) -> ParticleState:
+                 impactor_min_particles: int = 100, rotations=None,
+                 placement: str = "line_of_centres") -> ParticleState:
     """Target (body 0, at rest) and impactor (body 1) just before contact.
 
-    The impactor is placed along the line of centres (module docstring) so that the
-    outermost target and impactor particles are the mean of the two lattice spacings
-    apart, as if the lattices continued across the contact: the bodies touch.
+    The impactor's centre is a distance L from the target's such that the outermost target
+    and impactor particles are the mean of the two lattice spacings apart, as if the lattices
+    continued across the contact: the bodies touch. ``placement``: "line_of_centres" puts it
+    at L along (cos phi, sin phi, 0) (module docstring), so the impact parameter is
+    L sin phi, larger than the (R + r) sin phi of Eqs. (18)-(19) by about half a target
+    lattice spacing times sin phi; "impact_parameter" keeps b = (R + r) sin phi exactly and
+    takes the distance along the velocity, at (sqrt(L^2 - b^2), b, 0) (grazing impacts,
+    docs/performance.md, "sph: supercatastrophic and grazing impacts").
     ``rotations``: None (lattices aligned with the axes) or a pair of 3x3 rotations of the
     target's and the impactor's lattice (:func:`lattice_rotations`).
     """
@@ -158,7 +164,14 @@ def impact_scene(D_pb: float, d_proj: float, v_imp: float, phi_deg: float, n_tar
     p_extent = float((-(proj.x @ unit)).max())
     spacing_t = float(np.cbrt(_SQRT2 * target.m[0] / density))
     spacing_p = float(np.cbrt(_SQRT2 * proj.m[0] / density))
-    centre = unit * (t_extent + p_extent + 0.5 * (spacing_t + spacing_p))
+    L = t_extent + p_extent + 0.5 * (spacing_t + spacing_p)
+    if placement == "line_of_centres":
+        centre = unit * L
+    elif placement == "impact_parameter":
+        b = 0.5 * (D_pb + d_proj) * unit[1]
+        centre = np.array([math.sqrt(max(L * L - b * b, 0.0)), b, 0.0])
+    else:
+        raise ValueError(f"scene.placement must be one of line_of_centres, impact_parameter; got {placement!r}")
     proj.x[:] += centre
     proj.v[:] = [-v_imp, 0.0, 0.0]
     return ParticleState.concatenate([target, proj])
