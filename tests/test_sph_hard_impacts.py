@@ -110,8 +110,8 @@ def test_grazing_impact_is_stable_and_its_miss_matches_the_geometry_within_the_k
 
 
 def test_supercatastrophic_impact_leaves_no_largest_remnant(tmp_path):
-    """d = 1.848 km at 7 km/s (Q/Q*_D about 100): finite, bounded h, energy conserved, and the
-    whole pipeline (fast N-body preset) reports no largest remnant."""
+    """d = 1.848 km at 7 km/s (Q/Q*_D = 20 with Benz & Asphaug's basalt law): finite, bounded h,
+    energy conserved, and the whole pipeline (fast N-body preset) reports no largest remnant."""
     frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=7e3, phi=45.0, n_target=500), t_handoff=2.0,
                                seed=1)
     with warnings.catch_warnings():
