@@ -41,11 +41,26 @@ the largest body's mass fraction, fragments, wall time per stage. Grazing impact
 both placements of the impactor: the geometric and the run's miss (tests/test_sph_hard_impacts.py,
 ``grazing_figures``), energy error, largest h.
 
+cratering-energy: the small, slow cratering impact of the paper's Appendix B (D = 1 km, d = 22 m of
+100 particles, 3 km/s, 45 deg; tests/test_sph_cratering_energy.py) on --n-target particles to
+--t-end, with the default step criteria (C = 1, k = 0.2) and tighter ones (C = 0.5, k = 0.1 and
+C = 0.25, k = 0.05; the solver has no other integrator): the relative energy error at five times,
+its largest value, the steps, what limited them and the wall time.
+
+cavity: the Nakamura & Fujiwara experiment of the paper's Appendix C (6 cm basalt target, 3.2 km/s,
+30 deg; the 0.7 cm nylon sphere as a basalt sphere of its mass; tests/test_sph_cavity_waves.py) on
+--n-target particles to 200 us, with the default numerics, the damage cap 1 - D >= 1e-12, a doubled
+artificial viscosity (alpha 3, beta 6) and Price's conductivity alpha_u = 1: at 25, 50, 100, 150
+and 200 us the energy error, the undamaged fraction of the target, the rms pressure of its
+undamaged particles and the mean damage; steps and wall time.
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py cratering-energy [--n-target 3000] [--t-end 2]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py cavity [--n-target 2000]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py hard-impacts [--n-target 2000] [--grazing-n 1000 4000]
 """
 from __future__ import annotations
@@ -289,6 +304,50 @@ def hard_impacts(args):
                 break
 
 
+def cratering_energy(args):
+    import time
+
+    from sph.config import Numerics
+    from sph.integrator import CRITERION_NAMES
+    from test_sph_cratering_energy import cratering
+
+    times = np.linspace(0.0, args.t_end, 6)[1:]
+    print(f"D = 1 km, d = 22 m (100 particles), 3 km/s, 45 deg, {args.n_target} target particles, to {args.t_end:g} s")
+    print("| criteria | steps | wall [s] | " + " | ".join(f"dE/E0 at {t:g} s" for t in times) + " | max abs | step limits |")
+    print("|---" * (len(times) + 5) + "|")
+    for label, num in (("C = 1, k = 0.2 (default)", Numerics()),
+                       ("C = 0.5, k = 0.1", Numerics(courant=0.5, derivative_factor=0.1)),
+                       ("C = 0.25, k = 0.05", Numerics(courant=0.25, derivative_factor=0.05))):
+        t0 = time.perf_counter()
+        s, t, e = cratering(num, args.n_target, args.t_end)
+        wall = time.perf_counter() - t0
+        at = [e[max(np.searchsorted(t, x, side="right") - 1, 0)] for x in times]
+        crit = np.bincount(s.history["criterion"][1:], minlength=len(CRITERION_NAMES)) / (len(t) - 1)
+        limits = ", ".join(f"{CRITERION_NAMES[i]} {c:.0%}" for i, c in enumerate(crit) if c >= 0.005)
+        print(f"| {label} | {s.step_count} | {wall:.0f} | " + " | ".join(f"{x:+.1e}" for x in at)
+              + f" | {np.abs(e).max():.1e} | {limits} |", flush=True)
+
+
+def cavity(args):
+    import time
+
+    from sph.config import Numerics
+    from test_sph_cavity_waves import cavity as run_cavity
+
+    times = (25e-6, 50e-6, 100e-6, 150e-6, 200e-6)
+    print(f"6 cm basalt target of {args.n_target} particles, 3.2 km/s, 30 deg; per time: energy error, undamaged "
+          "fraction, rms pressure of the undamaged particles [MPa], mean damage")
+    print("| numerics | steps | wall [s] | " + " | ".join(f"{t * 1e6:.0f} us" for t in times) + " |")
+    print("|---" * (len(times) + 3) + "|")
+    for label, num in (("default", Numerics()), ("damage_limit = 1e-12", Numerics(damage_limit=1e-12)),
+                       ("av_alpha = 3, av_beta = 6", Numerics(av_alpha=3.0, av_beta=6.0)),
+                       ("av_conductivity = 1", Numerics(av_conductivity=1.0))):
+        t0 = time.perf_counter()
+        s, rows = run_cavity(num, args.n_target, times)
+        cells = [f"{r['energy_error']:+.1e}, {r['undamaged']:.2f}, {r['p_rms'] / 1e6:.0f}, {r['damage']:.2f}" for r in rows]
+        print(f"| {label} | {s.step_count} | {time.perf_counter() - t0:.0f} | " + " | ".join(cells) + " |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -304,13 +363,19 @@ def main():
     sub.add_parser("tensile")
     t = sub.add_parser("tiny-projectile")
     t.add_argument("--n-target", type=int, default=2000)
+    ce = sub.add_parser("cratering-energy")
+    ce.add_argument("--n-target", type=int, default=3000)
+    ce.add_argument("--t-end", type=float, default=2.0)
+    cv = sub.add_parser("cavity")
+    cv.add_argument("--n-target", type=int, default=2000)
     h = sub.add_parser("hard-impacts")
     h.add_argument("--n-target", type=int, default=2000)
     h.add_argument("--t-handoff", type=float, default=10.0)
     h.add_argument("--grazing-n", type=int, nargs="+", default=[1000, 4000])
     args = ap.parse_args()
     {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
-     "tensile": tensile, "tiny-projectile": tiny_projectile, "hard-impacts": hard_impacts}[args.what](args)
+     "tensile": tensile, "tiny-projectile": tiny_projectile, "hard-impacts": hard_impacts,
+     "cratering-energy": cratering_energy, "cavity": cavity}[args.what](args)
 
 
 if __name__ == "__main__":
