@@ -41,6 +41,12 @@ the largest body's mass fraction, fragments, wall time per stage. Grazing impact
 both placements of the impactor: the geometric and the run's miss (tests/test_sph_hard_impacts.py,
 ``grazing_figures``), energy error, largest h.
 
+grazing-catalog: the grazing impacts at 75, 80, 85 deg with placement "impact_parameter" through
+the whole pipeline (t_handoff 2 s, fast N-body preset; tests/test_sph_hard_impacts.py,
+``grazing_catalog``) for each of --n-target: M_lr/M_tot, M_lf/M_tot, the impactor's mass in the
+largest remnant, fragments, Q_eff/Q*_D and Eq. (23) there, and the run's own coupling (Q/Q*_D times
+the impactor's kinetic energy lost) and Eq. (23) there.
+
 cratering-energy: the small, slow cratering impact of the paper's Appendix B (D = 1 km, d = 22 m of
 100 particles, 3 km/s, 45 deg; tests/test_sph_cratering_energy.py) on --n-target particles to
 --t-end, with the default step criteria (C = 1, k = 0.2) and tighter ones (C = 0.5, k = 0.1 and
@@ -62,6 +68,7 @@ undamaged particles and the mean damage; steps and wall time.
     PYTHONPATH=src:tests python benchmarks/bench_stability.py cratering-energy [--n-target 3000] [--t-end 2]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py cavity [--n-target 2000]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py hard-impacts [--n-target 2000] [--grazing-n 1000 4000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py grazing-catalog [--n-target 1000 4000]
 """
 from __future__ import annotations
 
@@ -348,6 +355,25 @@ def cavity(args):
         print(f"| {label} | {s.step_count} | {time.perf_counter() - t0:.0f} | " + " | ".join(cells) + " |", flush=True)
 
 
+def grazing_catalog(args):
+    import tempfile
+    import time
+
+    from test_sph_hard_impacts import grazing_catalog as one
+
+    print("| N target | phi | Q_eff/Q*_D | Eq. (23) there | run's Q_eff/Q*_D | Eq. (23) there | M_lr | M_lf "
+          "| impactor in LR | fragments | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in args.n_target:
+        for phi in (75.0, 80.0, 85.0):
+            t0 = time.perf_counter()
+            with tempfile.TemporaryDirectory(prefix="bench_graze_") as d:
+                c = one(phi, n, d)
+            print(f"| {n} | {phi:g} | {c['q_eff_ratio']:.3f} | {c['eq23']:.3f} | {c['q_run_ratio']:.3f} | {c['eq23_run']:.3f} "
+                  f"| {c['m_lr']:.3f} | {c['m_lf']:.4f} "
+                  f"| {c['impactor_in_lr']:.3f} | {c['n_fragments']} | {time.perf_counter() - t0:.0f} |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -372,10 +398,13 @@ def main():
     h.add_argument("--n-target", type=int, default=2000)
     h.add_argument("--t-handoff", type=float, default=10.0)
     h.add_argument("--grazing-n", type=int, nargs="+", default=[1000, 4000])
+    g = sub.add_parser("grazing-catalog")
+    g.add_argument("--n-target", type=int, nargs="+", default=[1000, 4000])
     args = ap.parse_args()
     {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
      "tensile": tensile, "tiny-projectile": tiny_projectile, "hard-impacts": hard_impacts,
-     "cratering-energy": cratering_energy, "cavity": cavity}[args.what](args)
+     "cratering-energy": cratering_energy, "cavity": cavity,
+     "grazing-catalog": grazing_catalog}[args.what](args)
 
 
 if __name__ == "__main__":

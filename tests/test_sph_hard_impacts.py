@@ -10,6 +10,7 @@ supercatastrophic and grazing impacts", has the figures at larger N).
 """
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -135,3 +136,46 @@ def test_supercatastrophic_impact_leaves_no_largest_remnant(tmp_path):
     assert cat.mass[0] < 0.05 * cat.total_mass and cat.n_fragments > 0.5 * st.n
     assert cat.largest_fragment_fraction == pytest.approx(cat.mass[0] / cat.total_mass)
     assert cat.mass.sum() + cat.vapour_mass == pytest.approx(st.m.sum(), rel=1e-12)
+
+
+def grazing_catalog(phi: float, n_target: int, directory) -> dict:
+    """A grazing impact (d = 1.848 km at 5 km/s, placement "impact_parameter", t_handoff 2 s) through
+    the whole pipeline (fast N-body preset): M_lr/M_tot, M_lf/M_tot, the fraction of the
+    impactor's mass in the largest remnant, Q_eff/Q*_D (Eqs. 18-20, Benz & Asphaug's basalt law)
+    and Eq. (23)'s M_lr/M_tot there."""
+    from fits.energy import effective_impact_energy, impact_energy, qd_star
+    from fits.relations import get
+    from sph.snapshots import read_snapshot
+
+    frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=5e3, phi=phi, n_target=n_target,
+                                           placement="impact_parameter"), t_handoff=2.0, seed=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", sph.handoff.HandoffWarning)
+        run = run_impact(ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation()), directory,
+                         progress=False, log=lambda m: None)
+    cat = run.catalog
+    x = effective_impact_energy(D_PB, 1848.0, 5e3, phi) / qd_star(D_PB)
+    ke_lost = grazing_figures(prepare(frag)[0], read_snapshot(Path(directory) / "impact.h5").state, 5e3)["ke_lost"]
+    x_run = impact_energy(D_PB, 1848.0, 5e3) / qd_star(D_PB) * ke_lost
+    relation = get("sevecek2017")
+    return {"lr_exists": cat.largest_remnant_exists, "m_lr": cat.largest_remnant_fraction,
+            "m_lf": cat.largest_fragment_fraction, "impactor_in_lr": float(cat.mass_impactor[0] / cat.impactor_mass),
+            "q_eff_ratio": float(x), "eq23": float(relation.largest_remnant(x, 5e3)),
+            "q_run_ratio": float(x_run), "eq23_run": float(relation.largest_remnant(x_run, 5e3)),
+            "n_fragments": cat.n_fragments}
+
+
+def test_grazing_catalog_keeps_a_remnant_without_the_projectile_and_follows_the_coupling(tmp_path):
+    """At 75 and 85 deg (N = 1000): a largest remnant exists and holds none of the projectile
+    (it flew past); the remnant is larger the closer to grazing, and lies between Eq. (23) at the
+    run's own coupling (Q/Q*_D times the impactor's kinetic energy lost; part of that heats the
+    impactor) and Eq. (23) at Q_eff/Q*_D, which the run exceeds: measured M_lr 0.54 and 0.82
+    between 0.51 and 0.65, 0.66 and 0.98."""
+    c75 = grazing_catalog(75.0, 1000, tmp_path / "75")
+    c85 = grazing_catalog(85.0, 1000, tmp_path / "85")
+    for c in (c75, c85):
+        assert c["lr_exists"] and c["impactor_in_lr"] < 0.05
+        assert c["eq23_run"] - 0.02 < c["m_lr"] < c["eq23"] + 0.02
+        assert c["m_lf"] < 0.1 * c["m_lr"]
+    assert c75["q_eff_ratio"] > 10 * c85["q_eff_ratio"]
+    assert c85["m_lr"] > c75["m_lr"] + 0.1
