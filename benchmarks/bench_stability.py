@@ -50,7 +50,8 @@ the impactor's kinetic energy lost) and Eq. (23) there.
 cratering-energy: the small, slow cratering impact of the paper's Appendix B (D = 1 km, d = 22 m of
 100 particles, 3 km/s, 45 deg; tests/test_sph_cratering_energy.py) on --n-target particles to
 --t-end, with the default step criteria (C = 1, k = 0.2) and tighter ones (C = 0.5, k = 0.1 and
-C = 0.25, k = 0.05; the solver has no other integrator): the relative energy error at five times,
+C = 0.25, k = 0.05; --levels says how many; the solver has no other integrator): the relative energy
+error at five times,
 its largest value, the steps, what limited them and the wall time.
 
 cavity: the Nakamura & Fujiwara experiment of the paper's Appendix C (6 cm basalt target, 3.2 km/s,
@@ -65,7 +66,7 @@ undamaged particles and the mean damage; steps and wall time.
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
-    PYTHONPATH=src:tests python benchmarks/bench_stability.py cratering-energy [--n-target 3000] [--t-end 2]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py cratering-energy [--n-target 3000] [--t-end 2] [--levels 3]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py cavity [--n-target 2000]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py hard-impacts [--n-target 2000] [--grazing-n 1000 4000]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py grazing-catalog [--n-target 1000 4000]
@@ -322,9 +323,10 @@ def cratering_energy(args):
     print(f"D = 1 km, d = 22 m (100 particles), 3 km/s, 45 deg, {args.n_target} target particles, to {args.t_end:g} s")
     print("| criteria | steps | wall [s] | " + " | ".join(f"dE/E0 at {t:g} s" for t in times) + " | max abs | step limits |")
     print("|---" * (len(times) + 5) + "|")
-    for label, num in (("C = 1, k = 0.2 (default)", Numerics()),
-                       ("C = 0.5, k = 0.1", Numerics(courant=0.5, derivative_factor=0.1)),
-                       ("C = 0.25, k = 0.05", Numerics(courant=0.25, derivative_factor=0.05))):
+    levels = (("C = 1, k = 0.2 (default)", Numerics()),
+              ("C = 0.5, k = 0.1", Numerics(courant=0.5, derivative_factor=0.1)),
+              ("C = 0.25, k = 0.05", Numerics(courant=0.25, derivative_factor=0.05)))
+    for label, num in levels[:args.levels]:
         t0 = time.perf_counter()
         s, t, e = cratering(num, args.n_target, args.t_end)
         wall = time.perf_counter() - t0
@@ -392,6 +394,7 @@ def main():
     ce = sub.add_parser("cratering-energy")
     ce.add_argument("--n-target", type=int, default=3000)
     ce.add_argument("--t-end", type=float, default=2.0)
+    ce.add_argument("--levels", type=int, choices=(1, 2, 3), default=3, help="how many of the criteria levels to run")
     cv = sub.add_parser("cavity")
     cv.add_argument("--n-target", type=int, default=2000)
     h = sub.add_parser("hard-impacts")

@@ -92,6 +92,8 @@ def test_default_placement_widens_the_impact_parameter_and_the_option_keeps_eq18
 
 @pytest.mark.parametrize("phi", [75.0, 85.0])
 def test_grazing_impact_is_stable_and_its_miss_matches_the_geometry_within_the_kernel(phi):
+    """d = 1.848 km at 5 km/s, 1000 + 100 particles to 0.6 s: finite, energy and h bounded; the
+    decelerated impactor mass lies between the geometric and the kernel-reach fractions."""
     cfg = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=5e3, phi=phi, n_target=1000,
                                           placement="impact_parameter"), t_handoff=0.6, seed=1)
     run = FragmentationRun(cfg)
