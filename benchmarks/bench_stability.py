@@ -33,11 +33,43 @@ tiny-projectile: the paper's smallest projectile (d = 293 m, 5 km/s, 45 deg) on 
 count, its particle mass over the target's, the damaged target mass fraction, the target's
 momentum along the impact over the projectile's, and the energy partition (diagnostics).
 
+hard-impacts: the supercatastrophic impact (d = 1.848 km at 7 km/s, 45 deg, on 10 km of --n-target
+particles, to --t-handoff, then the hand-off, the fast reaccumulation and the catalog): SPH steps,
+energy error, largest h over the initial largest, NaN check, whether a largest remnant exists,
+the largest body's mass fraction, fragments, wall time per stage. Grazing impacts (d = 1.848 km at
+5 km/s, phi = 75, 80, 85 deg, --grazing-n target particles, 1000 impactor particles, to 1 s) with
+both placements of the impactor: the geometric and the run's miss (tests/test_sph_hard_impacts.py,
+``grazing_figures``), energy error, largest h.
+
+grazing-catalog: the grazing impacts at 75, 80, 85 deg with placement "impact_parameter" through
+the whole pipeline (t_handoff 2 s, fast N-body preset; tests/test_sph_hard_impacts.py,
+``grazing_catalog``) for each of --n-target: M_lr/M_tot, M_lf/M_tot, the impactor's mass in the
+largest remnant, fragments, Q_eff/Q*_D and Eq. (23) there, and the run's own coupling (Q/Q*_D times
+the impactor's kinetic energy lost) and Eq. (23) there.
+
+cratering-energy: the small, slow cratering impact of the paper's Appendix B (D = 1 km, d = 22 m of
+100 particles, 3 km/s, 45 deg; tests/test_sph_cratering_energy.py) on --n-target particles to
+--t-end, with the default step criteria (C = 1, k = 0.2) and tighter ones (C = 0.5, k = 0.1 and
+C = 0.25, k = 0.05; --levels says how many; the solver has no other integrator): the relative energy
+error at five times,
+its largest value, the steps, what limited them and the wall time.
+
+cavity: the Nakamura & Fujiwara experiment of the paper's Appendix C (6 cm basalt target, 3.2 km/s,
+30 deg; the 0.7 cm nylon sphere as a basalt sphere of its mass; tests/test_sph_cavity_waves.py) on
+--n-target particles to 200 us, with the default numerics, the damage cap 1 - D >= 1e-12, a doubled
+artificial viscosity (alpha 3, beta 6) and Price's conductivity alpha_u = 1: at 25, 50, 100, 150
+and 200 us the energy error, the undamaged fraction of the target, the rms pressure of its
+undamaged particles and the mean damage; steps and wall time.
+
     PYTHONPATH=src:tests python benchmarks/bench_stability.py collisional [--t-end "4 Gyr"] [--seeds 1 2 3 4 5]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py sph-divergence [--out DIR]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py invert-hard [--trials 40] [--data ../shared/data]
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tensile
     PYTHONPATH=src:tests python benchmarks/bench_stability.py tiny-projectile [--n-target 2000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py cratering-energy [--n-target 3000] [--t-end 2] [--levels 3]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py cavity [--n-target 2000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py hard-impacts [--n-target 2000] [--grazing-n 1000 4000]
+    PYTHONPATH=src:tests python benchmarks/bench_stability.py grazing-catalog [--n-target 1000 4000]
 """
 from __future__ import annotations
 
@@ -228,6 +260,122 @@ def tiny_projectile(args):
               f"{ep['total']:>7.4f}")
 
 
+def hard_impacts(args):
+    import tempfile
+    import time
+    import warnings
+    from pathlib import Path
+
+    from sph.config import FragmentationConfig, Scene
+    from sph.fragmentation import FragmentationRun, prepare
+    from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
+    from sph.snapshots import read_snapshot
+    from test_sph_hard_impacts import grazing_figures, run_checks
+
+    frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=7e3, phi=45.0, n_target=args.n_target),
+                               t_handoff=args.t_handoff, seed=1)
+    with tempfile.TemporaryDirectory(prefix="bench_hard_") as d:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            run = run_impact(ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation()), d,
+                             progress=False, log=lambda m: None)
+        snap = read_snapshot(Path(d) / "impact.h5")
+    st, H = snap.state, snap.diagnostics
+    E = np.asarray(H["kinetic_energy"]) + np.asarray(H["internal_energy"])
+    st0, _, _ = prepare(frag)
+    finite = all(np.all(np.isfinite(a)) for a in (st.x, st.v, st.rho, st.u, st.h, st.S, st.damage))
+    cat = run.catalog
+    print(f"supercatastrophic: d = 1.848 km, 7 km/s, 45 deg, {st.n} particles, t_handoff {args.t_handoff:g} s: "
+          f"{len(E) - 1} steps, energy error {np.abs(E - E[0]).max() / E[0]:.2e}, h_max/h0_max "
+          f"{st.h.max() / st0.h.max():.2f}, finite {finite}, fully damaged target "
+          f"{(st.damage[st.body == 0] > 0.99).mean():.3f}")
+    print(f"  catalog: largest remnant exists {cat.largest_remnant_exists}, largest body {cat.mass[0] / cat.total_mass:.4f} "
+          f"M_tot, second {cat.mass[1] / cat.total_mass:.4f}, {cat.n_fragments} fragments, vapour "
+          f"{cat.vapour_mass / cat.total_mass:.3f}; wall " + ", ".join(f"{k} {v:.0f} s" for k, v in run.timings.items()))
+    print("grazing: d = 1.848 km at 5 km/s, 1000 impactor particles, t = 1 s")
+    print(f"{'N_t':>5} {'placement':>16} {'phi':>4} {'phi_b':>6} {'area':>7} {'geometric':>9} {'decel.':>7} "
+          f"{'reach':>6} {'KE lost':>7} {'dE/E':>8} {'h/h0':>5} {'steps':>6} {'wall s':>6}")
+    for n in args.grazing_n:
+        for placement in ("impact_parameter", "line_of_centres"):
+            for phi in (75.0, 80.0, 85.0):
+                cfg = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=5e3, phi=phi, n_target=n, n_impactor=1000,
+                                                      placement=placement), t_handoff=1.0, seed=1)
+                t0 = time.perf_counter()
+                r = FragmentationRun(cfg)
+                start = r.solver.state()
+                end = r.run(progress=False)
+                c, f = run_checks(r), grazing_figures(start, end, 5e3)
+                print(f"{n:>5} {placement:>16} {phi:>4g} {f['phi_b']:>6.2f} {f['area']:>7.4f} {f['geometric']:>9.4f} "
+                      f"{f['decelerated']:>7.3f} {f['reach']:>6.3f} {f['ke_lost']:>7.4f} {c['energy_error']:>8.1e} "
+                      f"{c['h_max'] / start.h.max():>5.2f} {c['steps']:>6} {time.perf_counter() - t0:>6.0f}", flush=True)
+            if n != args.grazing_n[0]:
+                break
+
+
+def cratering_energy(args):
+    import time
+
+    from sph.config import Numerics
+    from sph.integrator import CRITERION_NAMES
+    from test_sph_cratering_energy import cratering
+
+    times = np.linspace(0.0, args.t_end, 6)[1:]
+    print(f"D = 1 km, d = 22 m (100 particles), 3 km/s, 45 deg, {args.n_target} target particles, to {args.t_end:g} s")
+    print("| criteria | steps | wall [s] | " + " | ".join(f"dE/E0 at {t:g} s" for t in times) + " | max abs | step limits |")
+    print("|---" * (len(times) + 5) + "|")
+    levels = (("C = 1, k = 0.2 (default)", Numerics()),
+              ("C = 0.5, k = 0.1", Numerics(courant=0.5, derivative_factor=0.1)),
+              ("C = 0.25, k = 0.05", Numerics(courant=0.25, derivative_factor=0.05)))
+    for label, num in levels[:args.levels]:
+        t0 = time.perf_counter()
+        s, t, e = cratering(num, args.n_target, args.t_end)
+        wall = time.perf_counter() - t0
+        at = [e[max(np.searchsorted(t, x, side="right") - 1, 0)] for x in times]
+        crit = np.bincount(s.history["criterion"][1:], minlength=len(CRITERION_NAMES)) / (len(t) - 1)
+        limits = ", ".join(f"{CRITERION_NAMES[i]} {c:.0%}" for i, c in enumerate(crit) if c >= 0.005)
+        print(f"| {label} | {s.step_count} | {wall:.0f} | " + " | ".join(f"{x:+.1e}" for x in at)
+              + f" | {np.abs(e).max():.1e} | {limits} |", flush=True)
+
+
+def cavity(args):
+    import time
+
+    from sph.config import Numerics
+    from test_sph_cavity_waves import cavity as run_cavity
+
+    times = (25e-6, 50e-6, 100e-6, 150e-6, 200e-6)
+    print(f"6 cm basalt target of {args.n_target} particles, 3.2 km/s, 30 deg; per time: energy error, undamaged "
+          "fraction, rms pressure of the undamaged particles [MPa], mean damage")
+    print("| numerics | steps | wall [s] | " + " | ".join(f"{t * 1e6:.0f} us" for t in times) + " |")
+    print("|---" * (len(times) + 3) + "|")
+    for label, num in (("default", Numerics()), ("damage_limit = 1e-12", Numerics(damage_limit=1e-12)),
+                       ("av_alpha = 3, av_beta = 6", Numerics(av_alpha=3.0, av_beta=6.0)),
+                       ("av_conductivity = 1", Numerics(av_conductivity=1.0))):
+        t0 = time.perf_counter()
+        s, rows = run_cavity(num, args.n_target, times)
+        cells = [f"{r['energy_error']:+.1e}, {r['undamaged']:.2f}, {r['p_rms'] / 1e6:.0f}, {r['damage']:.2f}" for r in rows]
+        print(f"| {label} | {s.step_count} | {time.perf_counter() - t0:.0f} | " + " | ".join(cells) + " |", flush=True)
+
+
+def grazing_catalog(args):
+    import tempfile
+    import time
+
+    from test_sph_hard_impacts import grazing_catalog as one
+
+    print("| N target | phi | Q_eff/Q*_D | Eq. (23) there | run's Q_eff/Q*_D | Eq. (23) there | M_lr | M_lf "
+          "| impactor in LR | fragments | wall [s] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for n in args.n_target:
+        for phi in (75.0, 80.0, 85.0):
+            t0 = time.perf_counter()
+            with tempfile.TemporaryDirectory(prefix="bench_graze_") as d:
+                c = one(phi, n, d)
+            print(f"| {n} | {phi:g} | {c['q_eff_ratio']:.3f} | {c['eq23']:.3f} | {c['q_run_ratio']:.3f} | {c['eq23_run']:.3f} "
+                  f"| {c['m_lr']:.3f} | {c['m_lf']:.4f} "
+                  f"| {c['impactor_in_lr']:.3f} | {c['n_fragments']} | {time.perf_counter() - t0:.0f} |", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="what", required=True)
@@ -243,9 +391,23 @@ def main():
     sub.add_parser("tensile")
     t = sub.add_parser("tiny-projectile")
     t.add_argument("--n-target", type=int, default=2000)
+    ce = sub.add_parser("cratering-energy")
+    ce.add_argument("--n-target", type=int, default=3000)
+    ce.add_argument("--t-end", type=float, default=2.0)
+    ce.add_argument("--levels", type=int, choices=(1, 2, 3), default=3, help="how many of the criteria levels to run")
+    cv = sub.add_parser("cavity")
+    cv.add_argument("--n-target", type=int, default=2000)
+    h = sub.add_parser("hard-impacts")
+    h.add_argument("--n-target", type=int, default=2000)
+    h.add_argument("--t-handoff", type=float, default=10.0)
+    h.add_argument("--grazing-n", type=int, nargs="+", default=[1000, 4000])
+    g = sub.add_parser("grazing-catalog")
+    g.add_argument("--n-target", type=int, nargs="+", default=[1000, 4000])
     args = ap.parse_args()
     {"collisional": collisional_cases, "sph-divergence": sph_divergence, "invert-hard": invert_hard,
-     "tensile": tensile, "tiny-projectile": tiny_projectile}[args.what](args)
+     "tensile": tensile, "tiny-projectile": tiny_projectile, "hard-impacts": hard_impacts,
+     "cratering-energy": cratering_energy, "cavity": cavity,
+     "grazing-catalog": grazing_catalog}[args.what](args)
 
 
 if __name__ == "__main__":
