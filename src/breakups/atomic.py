@@ -30,14 +30,15 @@ def atomic_path(path, suffix: str | None = None):
         raise
 
 
-def save_figure(fig, path) -> Path:
-    """Write a matplotlib figure to ``path`` as PNG, atomically (:func:`atomic_path`), and close it."""
+def save_figure(fig, path, dpi=None) -> Path:
+    """Write a matplotlib figure to ``path`` as PNG (at ``dpi``, default matplotlib's), atomically
+    (:func:`atomic_path`), and close it."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
     try:
         with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, format="png")
+            fig.savefig(tmp, format="png", dpi=dpi)
     finally:
         plt.close(fig)
     return path

@@ -198,11 +198,9 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
                       f"(breakups {breakups.__version__})", fontsize=8)
     axes[-1].set_xlabel("Q_eff / Q*_D")
     fig.tight_layout()
-    from breakups.atomic import atomic_path
+    from breakups.atomic import save_figure
 
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
     return distances
 
 
@@ -301,5 +299,5 @@ def plot_grid_sfds(directory, path, durda=None, *, phi=45.0, d_scale=10.0, law="
     note = f"\ndashed: Durda et al. (2007) runs at the nearest Q/Q*_D, D / {d_scale:g}" if durda is not None else ""
     fig.suptitle(f"{Path(directory).name}: phi = {phi:g} deg (breakups {breakups.__version__}){note}", fontsize=7)
     fig.tight_layout()
-    save_figure(fig, path)
+    save_figure(fig, path, dpi=120)
     return matches
