@@ -53,7 +53,7 @@ def test_damaged_yield_returns_onto_the_reduced_surface(radial):
     D[:10] = 1.0
     cbrt = np.cbrt(D)
     u = np.zeros(n)
-    apply_yield(S, u, cbrt, MAT.as_array(), False, radial, True)
+    apply_yield(S, np.full(n, MAT.density), u, cbrt, MAT.as_array(), False, radial, True, 0)
     vm = _von_mises(S)
     Y = MAT.elasticity_limit * (1.0 - D)
     assert np.all(S[:10] == 0.0)                       # fully damaged: no deviatoric stress
@@ -63,8 +63,53 @@ def test_damaged_yield_returns_onto_the_reduced_surface(radial):
         assert np.all(vm[10:] <= Y[10:] * (1 + 1e-12))
     # without damaged_yield the undamaged Y0 is the limit, whatever D
     S2 = _traceless(rng, n, 1e10)
-    apply_yield(S2, u, cbrt, MAT.as_array(), False, True, False)
+    apply_yield(S2, np.full(n, MAT.density), u, cbrt, MAT.as_array(), False, True, False, 0)
     np.testing.assert_allclose(_von_mises(S2), MAT.elasticity_limit, rtol=1e-12)
+
+
+def test_drucker_prager_yield_of_the_solver_uses_the_state_pressure():
+    """physics.yield_criterion = "drucker_prager": S returns onto sqrt(J2) = Y(P, D) with the
+    Tillotson P of each particle, and a broken particle keeps shear strength (and stays in the
+    strain-rate sums) only under compression."""
+    from sph.equations import YIELD_DRUCKER_PRAGER, shear_active
+    from sph.eos import tillotson
+    from sph.rheology import drucker_prager_yield
+
+    rng = np.random.default_rng(4)
+    n = 400
+    mat = MAT.as_array()
+    rho = MAT.density * np.where(np.arange(n) % 2 == 0, 1.02, 0.99)   # compressed / in tension
+    u = np.zeros(n)
+    D = rng.uniform(0.0, 1.0, n)
+    D[:40] = 1.0
+    cbrt = np.cbrt(D)
+    S = _traceless(rng, n, 1e10)
+    apply_yield(S, rho, u, cbrt, mat, False, False, True, YIELD_DRUCKER_PRAGER)
+    P = np.array([tillotson(r, 0.0, mat)[0] for r in rho])
+    Y = np.array([drucker_prager_yield(P[i], D[i], MAT.cohesion, MAT.elasticity_limit,
+                                       MAT.internal_friction, MAT.dry_friction) for i in range(n)])
+    sqrt_j2 = np.sqrt(0.5 * ((S[:, :3] ** 2).sum(1) + 2.0 * (S[:, 3:] ** 2).sum(1)))
+    np.testing.assert_allclose(sqrt_j2, Y, rtol=1e-12, atol=1e-6)
+    broken_c, broken_t = (D == 1.0) & (P > 0), (D == 1.0) & (P < 0)
+    assert broken_c.sum() == 20 and broken_t.sum() == 20
+    np.testing.assert_allclose(sqrt_j2[broken_c], MAT.dry_friction * P[broken_c], rtol=1e-12)
+    assert np.all(S[broken_t] == 0.0)
+    active = np.empty(n, dtype=np.uint8)
+    shear_active(cbrt, u, P, mat, False, YIELD_DRUCKER_PRAGER, active)
+    assert np.all(active[broken_c] == 1) and np.all(active[broken_t] == 0)
+    np.testing.assert_array_equal(active, (Y > 0).astype(np.uint8))
+    assert np.all(active[(D < 1.0) & (P > 0)] == 1)            # compressed rock always holds
+    shear_active(cbrt, u, P, mat, False, 0, active)            # von Mises: D = 1 is inactive
+    assert np.all(active[D == 1.0] == 0)
+
+
+def test_drucker_prager_needs_damaged_yield_and_is_a_named_choice():
+    with pytest.raises(ValueError, match="physics.damaged_yield"):
+        Physics(yield_criterion="drucker_prager", damaged_yield=False)
+    with pytest.raises(ValueError, match="physics.yield_criterion"):
+        Physics(yield_criterion="mohr_coulomb")
+    with pytest.raises(ValueError, match="'cohesion' must be below"):
+        type(MAT)(**{**MAT.to_dict(), "cohesion": 4e9})
 
 
 def _two_bodies(strength_on_impactor_only=True):

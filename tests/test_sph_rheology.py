@@ -1,10 +1,12 @@
-"""sph.rheology: von Mises factor, damaged stress limits, Hooke's law with Jaumann rotation."""
+"""sph.rheology: von Mises and Drucker-Prager yielding, damaged stress limits, Hooke's law with
+Jaumann rotation."""
 import math
 
 import numpy as np
 import pytest
 
-from sph.rheology import (damaged_stress, deviatoric_stress_rate, double_dot, von_mises_factor,
+from sph.rheology import (damaged_stress, deviatoric_stress_rate, double_dot,
+                          drucker_prager_factor, drucker_prager_yield, von_mises_factor,
                           yield_stress)
 
 Y0, U_MELT = 3.5e9, 3.4e6
@@ -155,3 +157,48 @@ def test_jaumann_terms_rotate_stress_with_the_body():
     s_fixed = _rotate_stress(S6, r3, t, 10, False)
     assert np.allclose(s_fixed, S6)
     assert np.abs(full(s_fixed) - expected).max() > 0.1 * np.abs(S6).max()
+
+
+# ---------------------------------------------------------------- Drucker-Prager (Collins 2004)
+YC, MU_I, MU_D = 9e7, 2.0, 0.8
+
+
+def dp(P, D):
+    return drucker_prager_yield(float(P), float(D), YC, Y0, MU_I, MU_D)
+
+
+def test_drucker_prager_intact_branch():
+    assert dp(0.0, 0.0) == YC                                    # cohesion at P = 0
+    P = 1e8                                                       # Lundborg curve, by hand
+    assert dp(P, 0.0) == pytest.approx(YC + MU_I * P / (1 + MU_I * P / (Y0 - YC)), rel=1e-15)
+    assert dp(1e13, 0.0) == pytest.approx(Y0, rel=1e-3)           # saturates at the von Mises limit
+    assert dp(-0.5 * YC / MU_I, 0.0) == pytest.approx(0.5 * YC)   # tension lowers it linearly
+    assert dp(-YC, 0.0) == 0.0                                    # and never below zero
+
+
+def test_drucker_prager_damaged_branch_and_interpolation():
+    assert dp(1e8, 1.0) == pytest.approx(MU_D * 1e8)              # dry friction
+    assert dp(-1e8, 1.0) == 0.0                                   # broken rock: no tension, no strength
+    assert dp(0.0, 1.0) == 0.0
+    P = 1e8
+    yi, yd = dp(P, 0.0), MU_D * P
+    assert dp(P, 0.25) == pytest.approx(0.75 * yi + 0.25 * yd, rel=1e-14)
+    # where friction exceeds the intact strength (very high P), the intact curve holds whatever D
+    P = 2e10
+    assert MU_D * P > dp(P, 0.0)
+    assert dp(P, 1.0) == dp(P, 0.0) == dp(P, 0.5)
+    # the damaged pressure in tension: (1 - D) P enters the intact branch
+    assert dp(-2e7, 0.5) == pytest.approx(0.5 * (YC + MU_I * (-1e7)) + 0.5 * MU_D * (-1e7))
+
+
+def test_drucker_prager_factor_returns_onto_sqrt_j2():
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        a = traceless(rng, 1e9)
+        Y = 10 ** rng.uniform(6, 9)
+        fac = drucker_prager_factor(*six(a), Y)
+        j2 = 0.5 * np.sum(a * a)
+        assert fac == pytest.approx(min(Y / math.sqrt(j2), 1.0), rel=1e-14)
+        assert math.sqrt(0.5 * np.sum((fac * a) ** 2)) <= Y * (1 + 1e-12)
+    assert drucker_prager_factor(*six(traceless(rng, 1.0)), 0.0) == 0.0
+    assert drucker_prager_factor(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) == 1.0

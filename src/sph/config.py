@@ -33,6 +33,7 @@ from .damage import damage_radius_factor
 from .materials import Material, basalt
 
 EOS_CHOICES = ("tillotson", "ideal_gas")
+YIELD_CRITERIA = ("von_mises", "drucker_prager")
 RATE_LAWS = ("cbrt_n", "independent", "linear_n")
 CRACK_SPEEDS = ("longitudinal", "longitudinal_local", "eos")
 LATTICES = ("random", "aligned")
@@ -158,6 +159,11 @@ class Physics:
     to (1 - D) Y and the stress is sigma = -(1 - D H(-P)) P 1 + S (OpenSPH's von Mises
     rheology); false gives the paper's sigma = -(1 - D H(-P)) P 1 + (1 - D) f S with the
     undamaged Y, whose state does not reaccumulate into fragments (docs/fragments.md).
+    ``yield_criterion``: "von_mises" (the paper's, default) or "drucker_prager", the
+    pressure-dependent strength of intact and damaged rock of Collins et al. (2004)
+    (:func:`sph.rheology.drucker_prager_yield`, with the material's ``cohesion``,
+    ``internal_friction`` and ``dry_friction``); it needs ``damaged_yield`` (damage enters
+    through Y(P, D)) and always returns radially onto sqrt(J2) = Y.
     """
 
     eos: str = "tillotson"
@@ -167,9 +173,11 @@ class Physics:
     yield_softening: bool = False
     radial_return: bool = False
     damaged_yield: bool = True
+    yield_criterion: str = "von_mises"
 
     def __post_init__(self):
         _choice(self.eos, "physics.eos", EOS_CHOICES)
+        _choice(self.yield_criterion, "physics.yield_criterion", YIELD_CRITERIA)
         _set(self, "gamma", float(self.gamma))
         if not (math.isfinite(self.gamma) and self.gamma > 1.0):
             raise ValueError(f"physics.gamma must be > 1, got {self.gamma!r}")
@@ -179,6 +187,9 @@ class Physics:
         if self.fracture and not self.strength:
             raise ValueError("physics.fracture needs physics.strength = true "
                              "(damage acts on the stress of a solid)")
+        if self.yield_criterion == "drucker_prager" and not self.damaged_yield:
+            raise ValueError("physics.yield_criterion = 'drucker_prager' needs "
+                             "physics.damaged_yield = true (damage enters through Y(P, D))")
         if self.strength and self.eos != "tillotson":
             raise ValueError("physics.strength needs physics.eos = 'tillotson' "
                              "(an ideal gas has no shear modulus)")

@@ -10,6 +10,8 @@ pair is visited twice (once from each side). Per evaluation:
    damaged yield surface (1 - D) Y by :func:`apply_yield`, the plastic return of each
    integration stage (``sph.rheology.yield_limited_stress``); otherwise the paper's
    sigma = -(1 - D H(-P)) P 1 + (1 - D) f S with the undamaged Y (``damaged_stress``).
+   ``Physics.yield_criterion = "drucker_prager"`` replaces the von Mises surface by the
+   pressure-dependent strength of Collins et al. (2004), damage entering through Y(P, D).
 2. kinematics (in :func:`pair_loop`): the velocity gradient
    G_i = sum_j (m_j / rho_j) (v_j - v_i) (x) grad_i W_ij. From it:
 
@@ -50,13 +52,19 @@ from numba import njit, prange
 from . import damage as dmg
 from .eos import ideal_gas, tillotson
 from .kernels import grad_factor
-from .materials import MU, U_MELT, Y0, YOUNG
-from .rheology import (damaged_stress, deviatoric_stress_rate, von_mises_factor,
-                       yield_limited_stress)
+from .materials import COHESION, MU, MU_D, MU_I, U_MELT, Y0, YOUNG
+from .rheology import (damaged_stress, deviatoric_stress_rate, drucker_prager_factor,
+                       drucker_prager_yield, von_mises_factor, yield_limited_stress,
+                       yield_stress)
 
 #: EOS codes of :func:`particle_stress`.
 EOS_TILLOTSON = 0
 EOS_IDEAL_GAS = 1
+
+#: Yield criteria of :func:`apply_yield` and :func:`shear_active` (``Physics.yield_criterion``).
+YIELD_VON_MISES = 0
+YIELD_DRUCKER_PRAGER = 1
+YIELD_CRITERIA = {"von_mises": YIELD_VON_MISES, "drucker_prager": YIELD_DRUCKER_PRAGER}
 
 #: Smallest determinant of the kernel moment matrix for which the strain-rate
 #: correction is applied (1 for a full neighbourhood; below, C = 1 is used).
@@ -114,35 +122,54 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, damage_yield, 
 
 
 @njit(parallel=True, cache=True)
-def apply_yield(S, u, cbrt_D, mat, soften, radial_return, damage_yield):
-    """Plastic return S <- f S with the von Mises factor f (sph.rheology.von_mises_factor).
+def apply_yield(S, rho, u, cbrt_D, mat, soften, radial_return, damage_yield, criterion):
+    """Plastic return S <- f S of every particle.
 
-    ``damage_yield``: the yield stress is (1 - D) Y (damage weakens the material's strength,
-    as in OpenSPH's von Mises rheology); otherwise Y, and damage acts on the stress instead.
+    ``criterion`` YIELD_VON_MISES: the von Mises factor f (sph.rheology.von_mises_factor) with
+    the yield stress (1 - D) Y if ``damage_yield`` (damage weakens the material's strength, as
+    in OpenSPH's von Mises rheology), otherwise Y (damage acts on the stress instead).
+    YIELD_DRUCKER_PRAGER: the radial return onto sqrt(J2) <= Y(P, D) of Collins et al. (2004)
+    (sph.rheology.drucker_prager_yield) with the Tillotson pressure of the particle's state.
+    ``soften`` scales either Y by max(1 - u/u_melt, 0).
     """
     Y = mat[Y0]
     um = mat[U_MELT]
     for i in prange(S.shape[0]):
-        Yi = Y
-        if damage_yield:
-            c = cbrt_D[i]
-            Yi = Y * max(1.0 - c * c * c, 0.0)
-        f = von_mises_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Yi, u[i], um,
-                             soften, radial_return)
+        c = cbrt_D[i]
+        if criterion == YIELD_DRUCKER_PRAGER:
+            p, _ = tillotson(rho[i], u[i], mat)
+            Yi = yield_stress(drucker_prager_yield(p, c * c * c, mat[COHESION], Y, mat[MU_I],
+                                                   mat[MU_D]), u[i], um, soften)
+            f = drucker_prager_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Yi)
+        else:
+            Yi = Y
+            if damage_yield:
+                Yi = Y * max(1.0 - c * c * c, 0.0)
+            f = von_mises_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Yi, u[i],
+                                 um, soften, radial_return)
         if f < 1.0:
             for k in range(6):
                 S[i, k] *= f
 
 
 @njit(parallel=True, cache=True)
-def shear_active(cbrt_D, u, mat, soften, active):
-    """active_i = 1 while particle i can carry deviatoric stress: D < 1 and, with thermal
-    softening, u < u_melt (its yield stress is not zero)."""
+def shear_active(cbrt_D, u, P, mat, soften, criterion, active):
+    """active_i = 1 while particle i can carry deviatoric stress (its yield stress is not zero).
+
+    Von Mises: D < 1 and, with thermal softening, u < u_melt. Drucker-Prager: Y(P, D) > 0,
+    so a fully damaged particle under compression (P > 0) stays active.
+    """
     um = mat[U_MELT]
     for i in prange(cbrt_D.shape[0]):
-        ok = cbrt_D[i] < 1.0
-        if soften and u[i] >= um:
-            ok = False
+        if criterion == YIELD_DRUCKER_PRAGER:
+            c = cbrt_D[i]
+            Yi = yield_stress(drucker_prager_yield(P[i], c * c * c, mat[COHESION], mat[Y0],
+                                                   mat[MU_I], mat[MU_D]), u[i], um, soften)
+            ok = Yi > 0.0
+        else:
+            ok = cbrt_D[i] < 1.0
+            if soften and u[i] >= um:
+                ok = False
         active[i] = 1 if ok else 0
 
 

@@ -295,6 +295,7 @@ class Solver:
         self.numerics = numerics if numerics is not None else Numerics()
         self.accelerations = list(accelerations)
         self.mat = material.as_array()
+        self._yield_criterion = eq.YIELD_CRITERIA[self.physics.yield_criterion]
         n = state.n
         if n < 1:
             raise ValueError("state must hold at least one particle")
@@ -448,8 +449,9 @@ class Solver:
     def _stage_limits(self, s):
         """Plastic return of S and the damage cap, applied after every update of a state."""
         if self.physics.strength:
-            eq.apply_yield(s["S"], s["u"], s["cbrt"], self.mat, self.physics.yield_softening,
-                           self.physics.radial_return, self.physics.damaged_yield)
+            eq.apply_yield(s["S"], s["rho"], s["u"], s["cbrt"], self.mat,
+                           self.physics.yield_softening, self.physics.radial_return,
+                           self.physics.damaged_yield, self._yield_criterion)
         if self.physics.fracture:
             mode, floor, _, _ = self._damage_mode
             eq.limit_damage(s["cbrt"], self._a["pid"], self.flaw_offsets, self.n_act_max, mode,
@@ -470,7 +472,8 @@ class Solver:
                            ph.damaged_yield, self._P, self._cs, self._sigma, self._csig)
         restrict = ph.strength and num.sum_only_undamaged
         if restrict:
-            eq.shear_active(cbrt, u, self.mat, ph.yield_softening, self._active)
+            eq.shear_active(cbrt, u, self._P, self.mat, ph.yield_softening, self._yield_criterion,
+                            self._active)
         eq.pair_loop(x, v, a["m"], rho, h, self._cs, u, self._P, S, self._sigma, offsets, index,
                      self.mat, ph.strength, num.rotation_terms, num.strain_rate_correction,
                      num.av_alpha, num.av_beta, num.av_epsilon, num.av_conductivity,

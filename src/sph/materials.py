@@ -27,11 +27,14 @@ Index constants of :meth:`Material.as_array` (all SI):
 ``C_LONG``      longitudinal sound speed sqrt((A + 4 mu / 3) / rho0) [m s^-1] (derived)
 ``C_BULK``      bulk sound speed sqrt(A / rho0) [m s^-1] (derived)
 ``YOUNG``       Young's modulus E = 9 A mu / (3 A + mu) [Pa] (derived)
+``COHESION``    Drucker-Prager cohesion Y_c, the intact shear strength at P = 0 [Pa]
+``MU_I``        Drucker-Prager internal friction of intact rock mu_i [1]
+``MU_D``        Drucker-Prager friction of fully damaged rock mu_d [1]
 ==============  ==============================================================
 
 ``N_PARAMS`` is the length of the vector.
 
-Defaults of the two optional parameters:
+Defaults of the optional parameters:
 
 - ``melt_energy`` = 3.4e6 J/kg, the basalt melt energy used with the von Mises softening
   Y = Y0 (1 - u/u_melt) by OpenSPH (Sevecek et al. 2019, A&A 629, A122, the successor
@@ -40,6 +43,13 @@ Defaults of the two optional parameters:
   vaporise.
 - ``cs_floor_fraction`` = 0.25: the Tillotson sound speed is floored at
   ``cs_floor_fraction * sqrt(A / rho0)`` (786 m/s for basalt), see :func:`sph.eos.tillotson`.
+- ``cohesion`` = 9e7 Pa, ``internal_friction`` = 2.0, ``dry_friction`` = 0.8: the
+  pressure-dependent strength of Collins et al. (2004, MAPS 39, 217) used only with
+  ``physics.yield_criterion = "drucker_prager"`` (:func:`sph.rheology.drucker_prager_yield`);
+  the values are OpenSPH's defaults for rock (its ``rheology.cohesion``,
+  ``internal_friction``, ``dry_friction``), within Collins et al.'s ranges for
+  crystalline rock (mu_i 1-2, mu_d 0.6-0.8). The von Mises limit Y_M of that model is
+  ``elasticity_limit``.
 """
 from __future__ import annotations
 
@@ -69,7 +79,10 @@ CS_MIN = 15
 C_LONG = 16
 C_BULK = 17
 YOUNG = 18
-N_PARAMS = 19
+COHESION = 19
+MU_I = 20
+MU_D = 21
+N_PARAMS = 22
 
 #: The required keys of a ``[material]`` table, in the order of the index constants.
 REQUIRED = (
@@ -86,11 +99,17 @@ UNITS = {
     "complete_vaporization": "J kg-1", "shear_modulus": "Pa", "elasticity_limit": "Pa",
     "weibull_k": "m-3", "weibull_m": "", "tillotson_a": "", "tillotson_b": "",
     "tillotson_alpha": "", "tillotson_beta": "", "melt_energy": "J kg-1",
-    "cs_floor_fraction": "",
+    "cs_floor_fraction": "", "cohesion": "Pa", "internal_friction": "", "dry_friction": "",
 }
 
 DEFAULT_MELT_ENERGY = 3.4e6
 DEFAULT_CS_FLOOR_FRACTION = 0.25
+DEFAULT_COHESION = 9.0e7
+DEFAULT_INTERNAL_FRICTION = 2.0
+DEFAULT_DRY_FRICTION = 0.8
+
+#: Optional keys of ``[material]`` (positive floats with defaults).
+OPTIONAL = ("melt_energy", "cs_floor_fraction", "cohesion", "internal_friction", "dry_friction")
 
 
 @dataclass(frozen=True)
@@ -119,11 +138,14 @@ class Material:
     name: str = "material"
     melt_energy: float = DEFAULT_MELT_ENERGY
     cs_floor_fraction: float = DEFAULT_CS_FLOOR_FRACTION
+    cohesion: float = DEFAULT_COHESION
+    internal_friction: float = DEFAULT_INTERNAL_FRICTION
+    dry_friction: float = DEFAULT_DRY_FRICTION
 
     def __post_init__(self):
         from fits.units import to_si
 
-        for key in REQUIRED + ("melt_energy", "cs_floor_fraction"):
+        for key in REQUIRED + OPTIONAL:
             value = getattr(self, key)
             try:
                 value = to_si(value, UNITS[key], f"material parameter {key!r}")
@@ -143,6 +165,9 @@ class Material:
                 f"({self.complete_vaporization:g} <= {self.incipient_vaporization:g} J/kg)")
         if self.cs_floor_fraction > 1.0:
             raise ValueError(f"material parameter 'cs_floor_fraction' must be in (0, 1], got {self.cs_floor_fraction!r}")
+        if self.cohesion >= self.elasticity_limit:
+            raise ValueError("material parameter 'cohesion' must be below 'elasticity_limit' "
+                             f"({self.cohesion:g} >= {self.elasticity_limit:g} Pa)")
         object.__setattr__(self, "name", str(self.name))
 
     # ------------------------------------------------------------------ construction
@@ -219,6 +244,9 @@ class Material:
         a[C_LONG] = self.longitudinal_sound_speed
         a[C_BULK] = self.bulk_sound_speed
         a[YOUNG] = self.young_modulus
+        a[COHESION] = self.cohesion
+        a[MU_I] = self.internal_friction
+        a[MU_D] = self.dry_friction
         return a
 
 

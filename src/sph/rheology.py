@@ -1,4 +1,5 @@
-r"""Rheology of the fragmentation phase: von Mises yielding, damaged stress, Hooke's law.
+r"""Rheology of the fragmentation phase: von Mises or Drucker-Prager yielding, damaged stress,
+Hooke's law.
 
 Storage convention: a symmetric 3x3 tensor (the deviatoric stress S, the total stress
 sigma, the strain rate) is stored as 6 components in the order
@@ -70,6 +71,46 @@ def von_mises_factor(s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, Y0, u, u_melt, soften, 
     if radial_return:
         return Y / math.sqrt(j)
     return Y * Y / j
+
+
+@njit(cache=True, fastmath=False)
+def drucker_prager_yield(P, D, Yc, YM, mu_i, mu_d):
+    r"""Pressure-dependent shear strength of intact and damaged rock (Collins et al. 2004,
+    MAPS 39, 217; Jutzi et al. 2015, Asteroids IV, Sec. 3.2)::
+
+        Y_i = Yc + mu_i P / (1 + mu_i P+ / (YM - Yc))      intact (Lundborg), P+ = max(P, 0)
+        Y_d = mu_d P                                        fully damaged (dry friction)
+        Y   = Y_i                  if Y_d > Y_i
+              (1 - D) Y_i + D Y_d  otherwise
+
+    clipped at Y >= 0. P is the damaged pressure (1 - D H(-P)) P: a broken rock has no
+    tension and, in tension or at P = 0, no shear strength; under compression it keeps
+    mu_d P. Y is the limit of sqrt(J2) (J2 = S:S / 2, :func:`drucker_prager_factor`), as in
+    Collins et al.; Yc the cohesion, YM the von Mises limit at high pressure.
+    """
+    if D < 0.0:
+        D = 0.0
+    elif D > 1.0:
+        D = 1.0
+    p = P * (1.0 - D) if P < 0.0 else P
+    Yi = Yc + mu_i * p / (1.0 + mu_i * max(p, 0.0) / (YM - Yc))
+    Yd = mu_d * p
+    Y = Yi if Yd > Yi else (1.0 - D) * Yi + D * Yd
+    return Y if Y > 0.0 else 0.0
+
+
+@njit(cache=True, fastmath=False)
+def drucker_prager_factor(s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, Y):
+    r"""Radial return onto sqrt(J2) <= Y: f = min(Y / sqrt(J2), 1), J2 = S:S / 2 (S -> f S).
+
+    f = 1 for S = 0 and f = 0 when Y = 0 and S != 0. Y from :func:`drucker_prager_yield`
+    (optionally softened towards melt by :func:`yield_stress`).
+    """
+    ss = double_dot(s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, s_xx, s_yy, s_zz, s_xy, s_xz, s_yz)
+    j2 = 0.5 * ss
+    if j2 <= Y * Y:
+        return 1.0
+    return Y / math.sqrt(j2)
 
 
 @njit(cache=True, fastmath=False)
