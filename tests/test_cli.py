@@ -46,6 +46,17 @@ def test_relations_bad_input(capsys):
     assert main(["relations", "--d-pb", "-3", "--plot", ""]) == 2
 
 
+def test_relations_plot_format_from_suffix(tmp_path, capsys):
+    """--plot writes the format its suffix names; an unknown suffix fails before the table."""
+    assert main(["relations", "--plot", str(tmp_path / "rel.pdf")]) == 0
+    assert (tmp_path / "rel.pdf").read_bytes()[:4] == b"%PDF"
+    capsys.readouterr()
+    assert main(["relations", "--plot", str(tmp_path / "rel.jpg")]) == 2
+    captured = capsys.readouterr()
+    assert "rel.jpg" in captured.err and ".png, .pdf, .svg" in captured.err and "d_proj" not in captured.out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rel.pdf"]
+
+
 def test_console_entry_point_runs():
     import os
     from pathlib import Path

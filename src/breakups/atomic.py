@@ -30,15 +30,36 @@ def atomic_path(path, suffix: str | None = None):
         raise
 
 
-def save_figure(fig, path, dpi=None) -> Path:
-    """Write a matplotlib figure to ``path`` as PNG (at ``dpi``, default matplotlib's), atomically
-    (:func:`atomic_path`), and close it."""
+#: The figure formats :func:`save_figure` writes, by the path's suffix (lower case).
+FIGURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def figure_format(path) -> str:
+    """The format :func:`save_figure` writes ``path`` in: its suffix's (``.png``, ``.pdf``, ``.svg``,
+    any case), PNG when it has no suffix; a ValueError for any other suffix."""
+    suffix = Path(path).suffix
+    if not suffix:
+        return "png"
+    try:
+        return FIGURE_FORMATS[suffix.lower()]
+    except KeyError:
+        raise ValueError(f"cannot write a figure to {str(path)!r}: unknown suffix {suffix!r} "
+                         f"(allowed: {', '.join(FIGURE_FORMATS)}, or none for PNG)") from None
+
+
+def save_figure(fig, path, dpi=None, *, close: bool = True) -> Path:
+    """Write a matplotlib figure to ``path`` in the format its suffix names (:func:`figure_format`:
+    PNG, PDF or SVG; PNG without a suffix) at ``dpi`` (default matplotlib's), atomically
+    (:func:`atomic_path`), and close it (unless ``close`` is false). An unknown suffix raises
+    ValueError before anything is written."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
     try:
-        with atomic_path(path, suffix=".png") as tmp:
-            fig.savefig(tmp, format="png", dpi=dpi)
+        fmt = figure_format(path)
+        with atomic_path(path, suffix=f".{fmt}") as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi)
     finally:
-        plt.close(fig)
+        if close:
+            plt.close(fig)
     return path

@@ -28,7 +28,11 @@ def _run(args) -> int:
     from collisional.driver import evolve
     from collisional.evolution import YEAR
 
+    from breakups.atomic import figure_format
+
     cfg = load_config(args.config)
+    if args.plot or cfg.plot.get("file"):
+        figure_format(args.plot or cfg.plot.get("file"))  # an unknown suffix fails before the run, not after
     seeds = None
     if args.seeds:
         try:

@@ -81,6 +81,11 @@ def run(args) -> int:
     from collisional.inverse import invert
     from collisional.sensitivity import rollover_diameter
 
+    from breakups.atomic import figure_format
+
+    for fig_path in (args.plot, args.sensitivity_plot):
+        if fig_path:
+            figure_format(fig_path)  # an unknown suffix fails before the fits, not after
     points = args.points if args.points == "observed" else _int(args.points, "--points")
     observed = load_observed_members(args.observed, format=args.format, albedo=args.albedo, family=args.family,
                                      h_table=args.h_table, missing=args.missing)

@@ -10,7 +10,8 @@ def plot_sfds(run, *, populations=None, times=None, observed=None, path=None, ti
     """Cumulative SFDs N(>=D) of ``populations`` (default: all) at ``times`` (default: first,
     middle, last output; seconds or Quantities) for every seed (thin lines; the first seed
     thick), with ``observed`` ({population: fits.CumulativeSFD}) as black points.
-    Returns the matplotlib Figure; writes it to ``path`` if given."""
+    Returns the matplotlib Figure (still open); writes it to ``path`` if given (atomically, in the
+    format of its suffix: :func:`breakups.atomic.save_figure`)."""
     import matplotlib
     if path is not None:
         matplotlib.use("Agg", force=False)
@@ -44,5 +45,7 @@ def plot_sfds(run, *, populations=None, times=None, observed=None, path=None, ti
         ax.legend(fontsize=8)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=120)
+        from breakups.atomic import save_figure
+
+        save_figure(fig, path, dpi=120, close=False)
     return fig

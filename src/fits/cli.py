@@ -44,7 +44,8 @@ def grid_table(relation, D_pb=1e4, law="benz_asphaug_1999"):
 
 
 def plot_relation(relation, path, table=None) -> None:
-    """Fig. 4-like panels (q, c, M_lr, M_lf against the relation's abscissa), one curve per speed."""
+    """Fig. 4-like panels (q, c, M_lr, M_lf against the relation's abscissa), one curve per speed,
+    written to ``path`` atomically in the format of its suffix (:func:`breakups.atomic.save_figure`)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,18 +76,21 @@ def plot_relation(relation, path, table=None) -> None:
     axes[0].set_title(f"{relation.name}: curves per speed, crosses at the paper's grid (D_pb = 10 km)", fontsize=9)
     axes[-1].set_xlabel(relation.abscissa)
     fig.tight_layout()
-    fig.savefig(path, dpi=120, format="png")
-    plt.close(fig)
+    from breakups.atomic import save_figure
+
+    save_figure(fig, path, dpi=120)
 
 
 def run(args) -> int:
     import numpy as np
 
     from breakups import __version__
-    from breakups.atomic import atomic_path
+    from breakups.atomic import atomic_path, figure_format
     from fits import relations
 
     relation = relations.get(args.relation)
+    if args.plot:
+        figure_format(args.plot)  # an unknown suffix fails before the table is printed
     if not (args.d_pb > 0 and np.isfinite(args.d_pb)):
         raise ValueError(f"--d-pb must be finite and > 0 km, got {args.d_pb}")
     table = grid_table(relation, args.d_pb * 1e3, args.law)
@@ -105,7 +109,6 @@ def run(args) -> int:
                        comments=provenance)
         print(f"# table written to {args.csv}")
     if args.plot:
-        with atomic_path(args.plot) as tmp:
-            plot_relation(relation, tmp, table)
+        plot_relation(relation, args.plot, table)
         print(f"# plot written to {args.plot}")
     return 0

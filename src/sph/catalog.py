@@ -489,13 +489,10 @@ def _pyplot():
 
 
 def _save(fig, path) -> Path:
-    import matplotlib.pyplot as plt
+    from breakups.atomic import save_figure
 
-    path = Path(path)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 # ---------------------------------------------------------------------------------------------
