@@ -153,6 +153,8 @@ initial = { power_law = { slope = -2.4, number_at = 1e9, diameter_at = "1 m", d_
 [plot]
 times = ["0 yr", "50 Myr"]
 ''')
+    assert main(["evolve", str(toml), "--no-progress", "--plot", str(tmp_path / "p.jpg")]) == 2  # before the run
+    assert "'.jpg'" in capsys.readouterr().err and not (tmp_path / "c.h5").exists()
     assert main(["evolve", str(toml), "--no-progress", "--plot", str(tmp_path / "p.png")]) == 0
     out = capsys.readouterr().out
     assert "N(>=1 km)" in out and "+/-" in out and (tmp_path / "c.h5").is_file() and (tmp_path / "p.png").is_file()

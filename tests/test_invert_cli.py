@@ -41,5 +41,8 @@ def test_invert_errors_are_clear(shared_data, capsys):
                "--library", str(shared_data("durda2007_sfd")), "--completeness", "2", "--family", "Karin",
                "--albedo", "0.21", "--plot", ""])
     assert rc == 2 and "no absolute magnitudes H" in capsys.readouterr().err
+    rc = main(["invert", str(shared_data(FLORA)), "--library", "morbidelli2009", "--completeness", "10",
+               "--plot", "fit.jpeg"])
+    assert rc == 2 and "'.jpeg'" in capsys.readouterr().err  # before the fits
     with pytest.raises(SystemExit):
         main(["invert", str(shared_data(FLORA)), "--completeness", "10"])  # --library is required
