@@ -147,7 +147,7 @@ def test_end_to_end_tiny_impact_with_the_sph_solver(tmp_path):
     from sph.config import FragmentationConfig, Scene
 
     frag = FragmentationConfig(scene=Scene(D_pb=10e3, d_proj=2000.0, v_imp=5e3, phi=30.0, n_target=250,
-                                           n_impactor=30), t_handoff=1.0, output_times=(0.8,))
+                                           n_impactor=100), t_handoff=1.0, output_times=(0.8,))
     cfg = ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation(n_steps=2000))
     with pytest.warns(sph.handoff.HandoffWarning):  # 1 s is too early to hand off: it says so
         run = run_impact(cfg, tmp_path, progress=False, log=quiet)

@@ -1,5 +1,5 @@
 """``breakups sweep``: grid files, the local process pool, dask.distributed, worker deaths,
-failing runs and resumed sweeps, on tiny real impacts (250 SPH particles to 0.5 s)."""
+failing runs and resumed sweeps, on tiny real impacts (250 target and 105 impactor SPH particles to 0.5 s)."""
 from __future__ import annotations
 
 import json
@@ -23,7 +23,7 @@ v_imp = [5]
 phi = [30, 45]
 [run]
 n_target = 250
-n_impactor = 30
+n_impactor = 100
 t_handoff = 0.5
 n_steps = 2000
 seed = 1
@@ -76,7 +76,7 @@ def test_grid_file_and_its_errors(tmp_path):
     r = runs[1]
     assert r.scene["d_proj"] == 2000.0 and r.scene["v_imp"] == 5000.0 and r.scene["phi"] == 45.0
     sc = r.config.fragmentation.scene
-    assert (sc.n_target, sc.n_impactor, r.config.fragmentation.seed, r.config.fragmentation.t_handoff) == (250, 30, 1, 0.5)
+    assert (sc.n_target, sc.n_impactor, r.config.fragmentation.seed, r.config.fragmentation.t_handoff) == (250, 100, 1, 0.5)
     assert r.config.reaccumulation.n_steps == 2000 and r.config.reaccumulation.dt_max == 50.0  # fast preset
     assert r.scene["q_eff_ratio"] < r.scene["q_ratio"]  # oblique at 45 deg: part of the projectile misses
     # the grid file it writes reads back to the same runs
@@ -176,6 +176,7 @@ def test_local_pool_records_a_failing_run_and_survives_a_killed_worker(local_swe
     for n in np.array(NAMES)[ok]:
         assert (out / "runs" / n / "catalog.h5").is_file()
         assert info(out, n)["threads"] == max(1, len(os.sched_getaffinity(0)) // 2)  # 2 workers share the cores
+        assert "fewer than the paper's" not in (out / "runs" / n / "log.txt").read_text()  # n_impactor = 100
     # the killed worker: runs done before it are untouched, its run was finished by another process
     done_before, killed, pid = box["kill"]
     for n, token in done_before.items():
