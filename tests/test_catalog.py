@@ -131,6 +131,16 @@ def test_power_law_fit_recovers_the_slope():
     assert s["M_lf/M_tot"] == pytest.approx(m[0] / cat.total_mass)
 
 
+def test_no_fit_when_every_fragment_is_below_the_fit_window():
+    """A largest remnant and single particles only: the fit is left out with the reason, not a
+    fits.sfd window error."""
+    mass = np.array([1e16] + [1e9] * 20)
+    cat = _catalog(mass, np.zeros((21, 3)))
+    f = cat.fits()
+    assert f["power_law"] == f["two_slope"]
+    assert f["power_law"].startswith("no fragment of >= 8 particles besides the largest remnant")
+
+
 def test_catalog_round_trips_through_hdf5(run, tmp_path):
     st, h, r, cat = run
     path = cat.write(tmp_path / "cat.h5")

@@ -330,9 +330,13 @@ class Catalog:
             return {"power_law": "fewer than 3 fragments", "two_slope": "fewer than 3 fragments"}
         sfd = self.sfd(without_largest_remnant=True)
         lo, hi = self.fit_window()
+        if hi <= lo:
+            why = (f"no fragment of >= {self.settings.fit_min_particles} particles besides the "
+                   f"largest remnant (largest fragment {hi:.4g} m < d_min {lo:.4g} m)")
+            return {"power_law": why, "two_slope": why}
         for name, fn in (("power_law", fits.fit_power_law), ("two_slope", fits.fit_two_slope)):
             try:
-                out[name] = fn(sfd, d_min=min(lo, hi), d_max=hi)
+                out[name] = fn(sfd, d_min=lo, d_max=hi)
             except (ValueError, RuntimeError) as exc:
                 out[name] = str(exc)
         return out
