@@ -36,7 +36,7 @@ impact point: impact cap < 60 deg, belt, antipodal cap > 120 deg) the mass that 
 remnant, in other bodies of >= 8 particles and as single spheres, with the zone's speed quantiles
 and its speed dispersion about the zone's mean velocity at the hand-off, and the antipodal cap's
 median relative speed at separations r over the binding speed of a sphere of diameter r
-(:func:`cap_structure`). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+(``sph.diagnostics.binding_ratio``). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -404,6 +404,7 @@ def cmd_origins(args):
     (the module docstring lists the zones)."""
     import h5py
 
+    from sph.diagnostics import SEPARATION_BINS, binding_ratio
     from sph.snapshots import read_snapshot
 
     if len(args.states) % 3:
@@ -455,36 +456,8 @@ def cmd_origins(args):
                   f"{' '.join(f'{q:6.1f}' for q in np.percentile(speed, [25, 50, 75]))} {disp:10.1f}")
         cap = zones["antipodal cap > 120 deg"]
         print("    antipodal cap, median |dv| / v_b(r) at separations r "
-              + " ".join(f"{a / 1e3:g}-{b / 1e3:g}" for a, b in STRUCTURE_BINS) + " km: "
-              + " ".join("-" if np.isnan(z) else f"{z:.2f}" for z in cap_structure(st.x[cap], st.v[cap])))
-
-
-#: Separation bins [m] of cap_structure.
-STRUCTURE_BINS = ((150, 250), (250, 400), (400, 630), (630, 1000), (1000, 1600), (1600, 2500))
-
-
-def cap_structure(x, v, rho=2700.0, n_sample=1000, min_pairs=100):
-    """Median |dv| of pairs at the separations of STRUCTURE_BINS over the binding speed of a sphere
-    of diameter r, v_b(r) = r sqrt(2 pi G rho / 3) (its escape speed): a region of size r whose
-    ratio is below about 1 can hold together in the N-body phase. A smooth strain rate e gives
-    the scale-free ratio e / sqrt(2 pi G rho / 3); noise at the particle scale raises the small
-    separations. NaN where fewer than min_pairs pairs."""
-    from scipy.spatial import cKDTree
-
-    k = math.sqrt(2.0 * math.pi * 6.674e-11 * rho / 3.0)
-    sel = np.random.default_rng(0).choice(len(x), min(len(x), n_sample), replace=False)
-    tree = cKDTree(x)
-    d, r = [], []
-    for a in sel:
-        js = np.asarray(tree.query_ball_point(x[a], STRUCTURE_BINS[-1][1]), dtype=np.int64)
-        d.append(np.linalg.norm(v[js] - v[a], axis=1))
-        r.append(np.linalg.norm(x[js] - x[a], axis=1))
-    d, r = np.concatenate(d), np.concatenate(r)
-    out = []
-    for lo, hi in STRUCTURE_BINS:
-        k_bin = (r >= lo) & (r < hi)
-        out.append(np.median(d[k_bin]) / (k * math.sqrt(lo * hi)) if k_bin.sum() >= min_pairs else np.nan)
-    return out
+              + " ".join(f"{a / 1e3:g}-{b / 1e3:g}" for a, b in SEPARATION_BINS) + " km: "
+              + " ".join("-" if np.isnan(z) else f"{z:.2f}" for z in binding_ratio(st.x[cap], st.v[cap])))
 
 
 def main(argv=None):

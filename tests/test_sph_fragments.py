@@ -257,3 +257,21 @@ def test_from_opensph_state_reaches_its_state_two_seconds_later(shared_data):
     assert abs(e_ours["slow_fraction"] - e_ref["slow_fraction"]) < 0.04
     b_ours, b_ref = neighbour_binding(ours), neighbour_binding(ref)
     assert abs(b_ours["ratio_median"] / b_ref["ratio_median"] - 1.0) < 0.15
+
+
+def test_binding_ratio_of_a_smooth_expansion_is_its_strain_rate_over_the_gravity_rate():
+    from sph.diagnostics import SEPARATION_BINS, binding_ratio
+
+    rng = np.random.default_rng(2)
+    x = rng.uniform(-4e3, 4e3, size=(20000, 3))
+    e = 3e-3                                            # 1/s, homologous expansion v = e x
+    v = e * x + np.array([7.0, -2.0, 1.0])              # plus a bulk motion, which must not count
+    ratio = binding_ratio(x, v, rho=2700.0)
+    k = math.sqrt(2.0 * math.pi * 6.674e-11 * 2700.0 / 3.0)
+    for (lo, hi), z in zip(SEPARATION_BINS, ratio):
+        median_r = ((lo ** 3 + hi ** 3) / 2.0) ** (1.0 / 3.0)   # pairs ~ r^2 dr inside a bin
+        assert z == pytest.approx(e / k * median_r / math.sqrt(lo * hi), rel=0.03)
+    # noise of 1 m/s per particle: the small separations are no longer bound, the large ones are
+    noisy = binding_ratio(x, v + rng.normal(scale=1.0, size=v.shape))
+    assert noisy[0] > 2.0 * ratio[0] and noisy[-1] < 1.3 * ratio[-1]
+    assert np.isnan(binding_ratio(x[:20], v[:20])).all()          # too few pairs: NaN

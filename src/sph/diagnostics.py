@@ -14,6 +14,12 @@ OpenSPH's state of the same scene):
   hand-off and in the N-body phase. A state whose ejecta leave as single particles has
   almost no bound touching pair outside the largest remnant.
 
+* :func:`binding_ratio`: the median relative speed of particle pairs at separations r over the
+  escape speed of a sphere of diameter r, v_b(r) = r sqrt(2 pi G rho / 3): for a smooth
+  velocity field of strain rate e it is e / sqrt(2 pi G rho / 3) at every r. Applied to the
+  antipodal spall (``benchmarks/bench_fragments.py origins``) it decides whether the spall
+  forms fragments (docs/fragments.md, Section 6.10).
+
 And :func:`pairing`, the signature of the tensile instability: the fraction of particles whose
 nearest neighbour is much closer than the lattice spacing of their volume.
 """
@@ -116,6 +122,39 @@ def neighbour_binding(state, G: float = G_SI, exclude_largest: float = 0.0) -> d
     return {"pairs": n, "bound_fraction": bound / n, "ratio_median": float(np.median(ratio)),
             "ratio_q25": float(np.quantile(ratio, 0.25)),
             "bound_per_particle": bound / idx.size, "particles": int(idx.size)}
+
+
+#: Separation bins [m] of :func:`binding_ratio`.
+SEPARATION_BINS = ((150.0, 250.0), (250.0, 400.0), (400.0, 630.0), (630.0, 1000.0),
+                   (1000.0, 1600.0), (1600.0, 2500.0))
+
+
+def binding_ratio(x, v, rho: float = 2700.0, bins=SEPARATION_BINS, n_sample: int = 1000,
+                  min_pairs: int = 100, seed: int = 0, G: float = G_SI) -> np.ndarray:
+    """Median |v_i - v_j| of pairs with separations in each bin [lo, hi) [m], over the escape
+    speed of a sphere of diameter r = sqrt(lo hi) and density ``rho``, v_b(r) = r sqrt(2 pi G
+    rho / 3). A region of size r whose ratio is below about 1 can stay bound.
+
+    Pairs from ``n_sample`` particles drawn with ``seed`` to all others; NaN in a bin with fewer
+    than ``min_pairs`` pairs. ``x``, ``v``: (N, 3) positions [m] and velocities [m/s].
+    """
+    x, v = np.asarray(x, float), np.asarray(v, float)
+    k = math.sqrt(2.0 * math.pi * G * rho / 3.0)
+    sel = np.random.default_rng(seed).choice(len(x), min(len(x), n_sample), replace=False)
+    tree = cKDTree(x)
+    r_max = max(hi for _, hi in bins)
+    dv, r = [], []
+    for a in sel:
+        js = np.asarray(tree.query_ball_point(x[a], r_max), dtype=np.int64)
+        dv.append(np.linalg.norm(v[js] - v[a], axis=1))
+        r.append(np.linalg.norm(x[js] - x[a], axis=1))
+    dv, r = np.concatenate(dv), np.concatenate(r)
+    out = np.full(len(bins), np.nan)
+    for b, (lo, hi) in enumerate(bins):
+        keep = (r >= lo) & (r < hi)
+        if keep.sum() >= min_pairs:
+            out[b] = np.median(dv[keep]) / (k * math.sqrt(lo * hi))
+    return out
 
 
 def pairing(state, threshold: float = 0.5) -> dict:
