@@ -263,6 +263,7 @@ BAD = [  # (where, key, value, the parameter and range the message must name)
     ("tail", "slope_range", [-1.0, -4.0], r"tail\.slope_range must satisfy -10 <= low < high < 0"),
     ("fragments", "small_slope", -3.5, r"fragments\.small_slope must be in \(-3, 0\)"),
     ("fragments", "tail_normalisation", "boulder", r"fragments\.tail_normalisation must be one of \('mass', "),
+    ("fragments", "tail_turnover", "boulder", r"fragments\.tail_turnover must be one of \('exact', "),
     ("fragments", "impact_angle", 95, r"fragments\.impact_angle must be in \[0, 89\] deg"),
     ("fragments", "relation", "nope", r"\[fragments\] unknown relation 'nope'; available"),
     ("breakups", "max_lr_fraction", 0, r"breakups\.max_lr_fraction must be in \(0, 1\]"),

@@ -13,10 +13,12 @@ def edges():
     return Grid.logarithmic(1.0, mass_ratio=1.5, n_bins=112).mass_edges(3000.0)
 
 
+@pytest.mark.parametrize("turnover", ["exact", "bin_edge"])
 @pytest.mark.parametrize("name", ["morbidelli2009", "sevecek2017"])
-def test_mass_budget_closes_per_event_to_1e_12(edges, name):
+def test_mass_budget_closes_per_event_to_1e_12(edges, name, turnover):
     """M_lr + sum(bins) + below = M_target + m_projectile for cratering and catastrophic events;
-    ``below`` is the closed-form mass under the smallest edge, not a remainder."""
+    ``below`` is the closed-form mass under the smallest edge, not a remainder (with either
+    turnover: the ejecta a bin-edge turnover leaves out are below the grid too)."""
     rel = fits.relations.get(name)
     rng = np.random.default_rng(3)
     worst, kinds = 0.0, set()
@@ -27,7 +29,7 @@ def test_mass_budget_closes_per_event_to_1e_12(edges, name):
         x = 10 ** rng.uniform(-4, 2)
         v = rng.uniform(3e3, 7e3)
         flr, flf, q = (float(f(x, v)) for f in (rel.largest_remnant, rel.largest_fragment, rel.slope))
-        o = fragment_bins(Mt, mp, flr, flf, q, edges)
+        o = fragment_bins(Mt, mp, flr, flf, q, edges, turnover=turnover)
         worst = max(worst, abs(o.budget_error))
         kinds.add("cratering" if flr > 0.5 else "catastrophic")
         nz = o.number > 0
@@ -76,6 +78,63 @@ def test_largest_fragment_normalisation_keeps_one_body_at_d_lf(q):
     assert scaled.number.sum() > capped.number.sum() * (R / a) * 0.9
     with pytest.raises(ValueError, match="normalisation"):
         fragment_bins(Mt, 0.0, flr, flf, q, edges, normalisation="boulder")
+
+
+#: One cratering event through the Boulder code's ucrm_ejecta_mass and ucrm_partition
+#: (github.com/miroslavbroz/boulder 6162461; test_flora bins at t = 0, mass ratio 1.5): a main-belt
+#: body of 5.5642919e16 g (D = 3.284 km, its bin 61) hit by one of 5.0322191e9 g (14.7 m, bin 21):
+#: M_lr/M_tot = 0.99941638, M_lf/M_tot = 1.9255676e-5, q = -6.1691 (Sevecek et al. 2017 at 5 km/s).
+#: Its fragments (the remnant not counted), cumulative from the largest, down to the lower edges
+#: of its bins 34, 31, 28, 25, 13 and 1, and its dust bin [g].
+BOULDER_EVENT = dict(Mt=5.5642919e13, mp=5.0322191e6, flr=0.99941638, flf=1.9255676e-5, q=-6.1691,
+                     bins=(34, 31, 28, 25, 13, 1), cumulative=(1, 13, 38, 108, 6319, 364486), dust_g=1.0889558e13)
+
+
+def test_bin_edge_turnover_reproduces_the_boulder_partition():
+    """The Boulder code turns a steep tail over to the Dohnanyi slope at the upper edge of the bin
+    where the exact turnover lies, and puts the ejecta that law no longer holds into its dust bin:
+    1.4x fewer small fragments than the exact turnover for this event. ``turnover="bin_edge"``
+    reproduces its counts to 7 % (the rest: it floors every bin per event and counts the remnant in
+    the Dohnanyi normalisation), ``"exact"`` does not."""
+    ev = BOULDER_EVENT
+    m = ev["Mt"] * 1.5 ** (np.arange(63) - 60.0)                # our bin j is its bin j + 1
+    edges = np.concatenate((m / np.sqrt(1.5), [m[-1] * np.sqrt(1.5)]))
+    ref = np.array(ev["cumulative"], float)
+    got = {}
+    for turnover in ("exact", "bin_edge"):
+        o = fragment_bins(ev["Mt"], ev["mp"], ev["flr"], ev["flf"], ev["q"], edges,
+                          normalisation="largest_fragment", turnover=turnover)
+        assert o.lr_bin == 60 and abs(o.budget_error) < 1e-12
+        n = o.number.copy()
+        n[o.lr_bin] -= 1
+        cum = np.cumsum(n[::-1])[::-1]
+        got[turnover] = (np.array([cum[b - 1] for b in ev["bins"]]), o.below)
+    cum, below = got["bin_edge"]
+    assert np.all(np.abs(cum / ref - 1) < 0.07)
+    assert below == pytest.approx(ev["dust_g"] * 1e-3, rel=0.1)
+    cum, below = got["exact"]
+    assert np.all(cum[2:] / ref[2:] > 1.35) and below < 0.3 * ev["dust_g"] * 1e-3
+    with pytest.raises(ValueError, match="turnover"):
+        fragment_bins(ev["Mt"], ev["mp"], ev["flr"], ev["flf"], ev["q"], edges, turnover="boulder")
+
+
+def test_bin_edge_turnover_sits_on_a_grid_edge(edges):
+    """With ``turnover="bin_edge"`` a steep tail follows its q law down to a grid edge at or above
+    the exact turnover and the slope q2 below: per event, the continuous counts (many bodies: no
+    flooring) above that edge are those of the exact tail, and below it q2 bins hold fewer."""
+    Mt = edges[100] * 1.1
+    flr, flf, q = 0.99, 1e-4, -6.0                # cratering: M_lf small, a steep q
+    ex = fragment_bins(Mt, 0.0, flr, flf, q, edges, integer_below=0.0)
+    be = fragment_bins(Mt, 0.0, flr, flf, q, edges, integer_below=0.0, turnover="bin_edge")
+    Mlf = flf * Mt
+    ue = np.cbrt(edges / Mlf)
+    lf = int(np.searchsorted(edges, Mlf, side="right")) - 1
+    j_t = int(np.flatnonzero(ue <= ex.turnover).max())   # lowest edge at or above u_t is j_t + 1
+    assert j_t + 1 < lf
+    assert np.allclose(be.number[j_t + 1: lf], ex.number[j_t + 1: lf], rtol=1e-9)
+    r = be.number[: j_t + 1] / ex.number[: j_t + 1]
+    assert np.all(r < 1.0) and np.allclose(r[:-1], r[0], rtol=1e-6)     # q2 below: a constant ratio
+    assert be.below > ex.below and abs(be.budget_error) < 1e-12 and abs(ex.budget_error) < 1e-12
 
 
 def test_remnant_and_largest_fragment_bins(edges):
@@ -178,25 +237,27 @@ def test_tail_tables_and_amplitudes_match_a_bin_by_bin_walk(edges, name):
         q = float(np.clip(q, -20, -1))
         count = float(rng.choice([1, 3, 100, 1e4, 1e7, 1e12]))
         gn, gm = np.zeros(112), np.zeros(112)
-        below = _event(Mt, mp, flr, flf, q, -2.5, edges, -1, 1e4, np.inf, count, gn, gm)[3] * count
+        below = _event(Mt, mp, flr, flf, q, -2.5, edges, -1, 1e4, np.inf, False, count, gn, gm)[3] * count
         rn, rm, rb = _walked_event(Mt, mp, flr, flf, q, -2.5, edges, 1e4, count)
         tot = count * (Mt + mp)
         assert np.allclose(gn, rn, rtol=1e-9, atol=0) and np.max(np.abs(gm - rm)) < 1e-12 * tot
         assert abs(below - rb * count) < 1e-12 * tot
 
 
-@pytest.mark.parametrize("normalisation", ["mass", "largest_fragment"])
-def test_fragment_pass_is_the_sum_of_per_pair_outcomes(normalisation):
+@pytest.mark.parametrize("normalisation,turnover", [("mass", "exact"), ("largest_fragment", "exact"),
+                                                    ("mass", "bin_edge"), ("largest_fragment", "bin_edge")])
+def test_fragment_pass_is_the_sum_of_per_pair_outcomes(normalisation, turnover):
     """One step's fragment pass over many pairs (precomputed outcomes, tails summed per exponent
     class) equals placing every realised pair's outcome on its own, and removes targets that
     leave and projectiles; with either tail normalisation (the capped tails' lost ejecta below
     the grid)."""
-    from collisional.outcomes import tail_c_max
+    from collisional.outcomes import tail_c_max, tail_edge_turnover
     from collisional.config import load_config
     from collisional.evolution import PURE_Q_STEP, Engine, _apply
     from collisional.outcomes import _event
     cfg = load_config({"run": {"t_end": "1 Myr"}, "grid": {"d_min": "1 m", "d_max": "30 km", "mass_ratio": 2.0},
-                       "fragments": {"relation": "sevecek2017", "tail_normalisation": normalisation},
+                       "fragments": {"relation": "sevecek2017", "tail_normalisation": normalisation,
+                                     "tail_turnover": turnover},
                        "population": [{"name": "belt", "density": 2500, "qstar": "benz_asphaug_1999",
                                        "initial": {"power_law": {"slope": -2.3, "number_at": 1e10,
                                                                  "diameter_at": "1 m", "d_max": "25 km"}}}]})
@@ -215,7 +276,7 @@ def test_fragment_pass_is_the_sum_of_per_pair_outcomes(normalisation):
         t, k, g, c = pt.tp[i], pt.K[i], pt.G[i], counts[i]
         q = np.round(pt.q[i] / PURE_Q_STEP) * PURE_Q_STEP
         Mlr, lr, Mlf, b, stays = _event(pt.Mt[i], pt.mp[i], pt.flr[i], pt.flf[i], q, -2.5, e.medges[t], k, 1e4,
-                                        tail_c_max(normalisation), c, rn[t], rm[t])
+                                        tail_c_max(normalisation), tail_edge_turnover(turnover), c, rn[t], rm[t])
         rb[t] += c * b
         if not stays:
             rr[t, k] += c

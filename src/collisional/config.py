@@ -23,7 +23,7 @@ from collisional import boulder
 from collisional.bins import Grid
 from collisional.evolution import YEAR, ModelSpec, Numerics, TailSpec
 from collisional.fragmentation import BlendedRelation, FragmentationModel
-from collisional.outcomes import TAIL_NORMALISATIONS
+from collisional.outcomes import TAIL_NORMALISATIONS, TAIL_TURNOVERS
 from collisional.populations import (ConstantQStar, Population, PowerLawQStar, initial_from_bins,
                                      initial_from_cumulative, initial_power_law)
 
@@ -194,12 +194,13 @@ def _build(raw: dict, base: Path) -> RunConfig:
     transport = _transport(raw.get("transport"), names, path)
     numerics = _numerics(raw.get("numerics", {}))
     tail = _tail(raw.get("tail", {}))
-    frag, small_slope, tail_norm, sample, tabulate = _fragments(raw.get("fragments", {}))
+    frag, small_slope, tail_norm, tail_turn, sample, tabulate = _fragments(raw.get("fragments", {}))
     br = raw.get("breakups", {})
     _check_keys(br, {"d_min", "max_lr_fraction"}, "[breakups]")
     spec = ModelSpec(grid=grid, populations=populations, p_i=p_i, v_imp=v_imp, fragmentation=frag,
                      t_end=t_end, output_times=outs, t_start=t_start, numerics=numerics, tail=tail,
                      transport=transport, small_slope=small_slope, tail_normalisation=tail_norm,
+                     tail_turnover=tail_turn,
                      sample_relation=sample, tabulate_relation=tabulate,
                      breakup_d_min=_positive(br.get("d_min", 100.0), "km", "breakups.d_min") * 1e3,
                      breakup_max_lr=_num(br.get("max_lr_fraction", 0.5), "breakups.max_lr_fraction", "in (0, 1]"))
@@ -550,7 +551,7 @@ def _tail(d: dict) -> TailSpec:
 
 def _fragments(d: dict):
     _check_keys(d, {"relation", "blend", "energy", "impact_angle", "relation_speed", "small_slope",
-                    "tail_normalisation", "sample_coefficients", "tabulate"}, "[fragments]")
+                    "tail_normalisation", "tail_turnover", "sample_coefficients", "tabulate"}, "[fragments]")
     if "blend" in d:
         b = d["blend"]
         _check_keys(b, {"small", "large", "d_small", "d_large"}, "fragments.blend")
@@ -576,7 +577,10 @@ def _fragments(d: dict):
     norm = d.get("tail_normalisation", "mass")
     if norm not in TAIL_NORMALISATIONS:
         raise ValueError(f"fragments.tail_normalisation must be one of {TAIL_NORMALISATIONS}, got {norm!r}")
-    return frag, slope, norm, bool(d.get("sample_coefficients", False)), bool(d.get("tabulate", True))
+    turn = d.get("tail_turnover", "exact")
+    if turn not in TAIL_TURNOVERS:
+        raise ValueError(f"fragments.tail_turnover must be one of {TAIL_TURNOVERS}, got {turn!r}")
+    return frag, slope, norm, turn, bool(d.get("sample_coefficients", False)), bool(d.get("tabulate", True))
 
 
 def spec_summary(cfg: RunConfig) -> str:

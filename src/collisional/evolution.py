@@ -54,9 +54,9 @@ from numba import njit, prange
 from collisional.bins import Grid, sphere_diameter
 from collisional.boulder import DecayTable
 from collisional.outcomes import (DEFAULT_SMALL_SLOPE, INTEGER_BELOW, Q_RANGE, TABLE_COLUMNS, TAIL_NORMALISATIONS,
-                                  _bin_of_mass, _expand_amplitudes, _pack_tables, _tail_buffers,
-                                  _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape, _tail_tables,
-                                  edge_powers, tail_c_max)
+                                  TAIL_TURNOVERS, _bin_of_mass, _edge_turnover, _expand_amplitudes, _pack_tables,
+                                  _tail_buffers, _lr_stays, _mass_above, _place_tail, _remnant, _tail_shape,
+                                  _tail_tables, edge_powers, tail_c_max, tail_edge_turnover)
 
 YEAR = 365.25 * 86400.0
 
@@ -170,6 +170,7 @@ class ModelSpec:
     transport: np.ndarray | None = None
     small_slope: float = DEFAULT_SMALL_SLOPE
     tail_normalisation: str = "mass"
+    tail_turnover: str = "exact"
     integer_below: float = INTEGER_BELOW
     tabulate_relation: bool = True
     sample_relation: bool = False
@@ -206,6 +207,8 @@ class ModelSpec:
         if self.tail_normalisation not in TAIL_NORMALISATIONS:
             raise ValueError(f"fragments.tail_normalisation must be one of {TAIL_NORMALISATIONS}, "
                              f"got {self.tail_normalisation!r}")
+        if self.tail_turnover not in TAIL_TURNOVERS:
+            raise ValueError(f"fragments.tail_turnover must be one of {TAIL_TURNOVERS}, got {self.tail_turnover!r}")
         if not (0.0 < self.breakup_max_lr <= 1.0):
             raise ValueError(f"breakups.max_lr_fraction must be in (0, 1], got {self.breakup_max_lr!r}")
         self.numerics.validate()
@@ -274,7 +277,7 @@ def _lookup(x, Dp, Dt, valid, tp, K, spd, w, tab, eff, lx0, dlx, lr0, dlr, overl
 
 
 @njit(cache=True)
-def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, c_max, skip_adding, fill, offsets,
+def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, c_max, edge_turnover, skip_adding, fill, offsets,
                  keep, stays, Mlr_o, Mlf_o, Mej_o, lr_bin, lf_bin, head_below, dlog,
                  jlo_o, ja_o, C_o, tot_o, Kn_o, Km_o, qa_o, tab):
     """The outcome of one collision of every pair, fixed for the run (nominal masses): whether
@@ -312,6 +315,11 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, c_max
                 rest = Mej - Mlf
                 if rest > 0.0:
                     C, w, ut, qq, _ = _tail_shape(rest / Mlf, q[i], q2, c_max)
+                    if edge_turnover:
+                        lfb0 = _bin_of_mass(Mlf, me, -1)
+                        if lfb0 >= 0:
+                            w, ut, _ = _edge_turnover(rest / Mlf, C, w, ut, qq, q2, np.cbrt(me[lfb0] / Mlf),
+                                                      np.cbrt(me[1] / me[0]))
                     placed += Mlf * _mass_above(np.cbrt(me[0] / Mlf), C, qq, q2, w, ut)
             if placed > Mt[i]:
                 keep[i] = False
@@ -337,6 +345,7 @@ def _pair_static(tp, K, G, Mt, mp, flr, flf, q, q2, medges, integer_below, c_max
         if lfb >= 0 and Mrest > 0.0:
             qi = np.round(q[i] / PURE_Q_STEP) * PURE_Q_STEP
             jlo, ja, C, tot, Kn, Km, qa, lost = _tail_tables(Mlf, Mrest, qi, q2, me, lfb, integer_below, c_max,
+                                                             edge_turnover,
                                                              scc, scp, sfn, sfp, sdn, sdm, sfd)
             jlo_o[i], ja_o[i], C_o[i], tot_o[i], Kn_o[i], Km_o[i], qa_o[i] = jlo, ja, C, tot, Kn, Km, qa
             if lost > 0.0:
@@ -986,7 +995,7 @@ class Engine:
                                             np.int32, np.int32, float, float, float, float, float)]
         tab = np.zeros((total, TABLE_COLUMNS))
         _pair_static(*args, float(self.spec.small_slope), self.medges, float(self.spec.integer_below),
-                     tail_c_max(self.spec.tail_normalisation),
+                     tail_c_max(self.spec.tail_normalisation), tail_edge_turnover(self.spec.tail_turnover),
                      bool(self.spec.tail.skip_mass_adding), fill, offsets, *scal, tab)
         return scal + [tab]
 

@@ -60,6 +60,19 @@ Q_RANGE = (-20.0, -1.0)
 #: "mass" scales the law up (C > 1) until it holds all of it; "largest_fragment" keeps
 #: N(>D_lf) = 1 (C = 1) and books the rest below the grid, as the Boulder code does.
 TAIL_NORMALISATIONS = ("mass", "largest_fragment")
+#: Where a steep tail (q < q2) turns over to the slope q2: "exact", at the u_t that makes the
+#: tail hold exactly M_ej - M_lf; "bin_edge", at the upper edge of the bin that holds u_t (the
+#: Boulder code's ``ucrm_partition``: it walks the q law bin by bin and, at the first bin whose
+#: q-law bodies plus a Dohnanyi tail below would exceed the mass, redoes that bin with the
+#: Dohnanyi slope from its upper cut; the rest goes to its dust bin). See :func:`_edge_turnover`.
+TAIL_TURNOVERS = ("exact", "bin_edge")
+
+
+def tail_edge_turnover(turnover: str) -> bool:
+    """True for the "bin_edge" turnover of :data:`TAIL_TURNOVERS`."""
+    if turnover not in TAIL_TURNOVERS:
+        raise ValueError(f"tail turnover must be one of {TAIL_TURNOVERS}, got {turnover!r}")
+    return turnover == "bin_edge"
 
 
 def tail_c_max(normalisation: str) -> float:
@@ -99,6 +112,35 @@ def _tail_shape(R, q, q2, c_max):
         ut = np.exp(np.log(w) / (q + 3.0)) if w > 0.0 else 0.0
         return 1.0, w, ut, q, 0.0
     return R / b, 1.0, 1.0, q, 0.0
+
+
+@njit(cache=True)
+def _edge_turnover(R, C, w, ut, q, q2, u0, r3):
+    """Move a tail's turnover u_t up to the grid edge at or above it (the "bin_edge" turnover of
+    :data:`TAIL_TURNOVERS`): (w, u_t, lost), ``lost`` the mass [units of M_lf] the tail no longer
+    holds (booked below the grid). ``u0`` = D/D_lf at the lower edge of the largest fragment's bin,
+    ``r3`` the bins' diameter ratio; the edges below are u0 / r3^i.
+
+    Only a true turnover moves (C = 1, q < q2, u_t strictly between the next edges: 0 < u_t < u0);
+    a q2 law from the largest fragment (u_t = 1), a pure q law (u_t = 0) and a turnover inside the
+    largest fragment's own bin keep theirs. For q < q2 a q2 law from higher up holds less mass,
+    so ``lost`` >= 0.
+    """
+    if not (C == 1.0 and q < q2 and 0.0 < ut < u0):
+        return w, ut, 0.0
+    i = np.floor(np.log(u0 / ut) / np.log(r3))
+    ue = u0 * np.exp(-i * np.log(r3))
+    if ue < ut:                               # rounding: stay at or above u_t
+        ue *= r3
+    if ue >= u0:
+        ue = u0
+    we = np.exp((q + 3.0) * np.log(ue))
+    a = -q / (q + 3.0)
+    b = -q2 / (q2 + 3.0)
+    lost = R - C * (a * (1.0 - we) + b * we)
+    if lost < 0.0:
+        lost = 0.0
+    return we, ue, lost
 
 
 @njit(cache=True)
@@ -180,7 +222,8 @@ TABLE_COLUMNS = 7
 
 
 @njit(cache=True)
-def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, c_max, cc, cp, fn, fp, fdn, fdm, fd):
+def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, c_max, edge_turnover, cc, cp, fn, fp, fdn, fdm,
+                 fd):
     """Tables of one collision's fragment tail (largest fragment ``Mlf`` in bin ``lf_bin``,
     ``Mrest`` = M_ej - M_lf > 0 in the tail), for :func:`_place_tail`.
 
@@ -200,15 +243,18 @@ def _tail_tables(Mlf, Mrest, q, q2, medges, lf_bin, integer_below, c_max, cc, cp
     E_j = m_j^(qa/3), F_j = m_j^((qa+3)/3) at the mass edges m_j (ja = -1: no such bins; see
     :func:`edge_powers`). ``tot`` is the tail's mass [units of M_lf] and C its normalisation,
     ``lost`` the mass [units of M_lf] a tail capped at ``c_max`` cannot hold (see
-    :func:`_tail_shape`).
+    :func:`_tail_shape`), or that an ``edge_turnover`` (:func:`_edge_turnover`) leaves out.
     """
     R = Mrest / Mlf
     C, w, ut, q, lost = _tail_shape(R, q, q2, c_max)
+    r3 = np.cbrt(medges[1] / medges[0])
+    u = np.cbrt(medges[lf_bin] / Mlf)
+    if edge_turnover:
+        w, ut, lost_e = _edge_turnover(R, C, w, ut, q, q2, u, r3)
+        lost += lost_e
     a_q = -q / (q + 3.0)
     b_q = -q2 / (q2 + 3.0)
     tot = _mass_above(0.0, C, q, q2, w, ut)
-    r3 = np.cbrt(medges[1] / medges[0])
-    u = np.cbrt(medges[lf_bin] / Mlf)
     above_t = u >= ut
     nt = C * np.exp(q * np.log(ut)) if ut > 0.0 else 0.0
     if above_t:
@@ -401,7 +447,7 @@ def edge_powers(medges, qa):
 
 
 @njit(cache=True)
-def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, c_max, count, gain_n, gain_m):
+def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, c_max, edge_turnover, count, gain_n, gain_m):
     """Fragments of ``count`` identical collisions added to ``gain_n``/``gain_m`` (per bin), the
     reference path of :func:`fragment_bins` (the time loop precomputes the same tables once per
     pair of bins and calls :func:`_place_tail` itself).
@@ -443,8 +489,8 @@ def _event(Mt, mp, flr, flf, q, q2, medges, k_target, integer_below, c_max, coun
         return Mlr, lr_bin, Mlf, below, stays
     m = lf + 1
     cc, cp, fn, fp, fdn, fdm, fd = _tail_buffers(m)
-    jlo, ja, C, tot, Kn, Km, qa, lost = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, c_max, cc, cp,
-                                                     fn, fp, fdn, fdm, fd)
+    jlo, ja, C, tot, Kn, Km, qa, lost = _tail_tables(Mlf, Mrest, q, q2, medges, lf, integer_below, c_max,
+                                                     edge_turnover, cc, cp, fn, fp, fdn, fdm, fd)
     E = np.empty((1, medges.size))
     F = np.empty((1, medges.size))
     for j in range(medges.size):
@@ -487,10 +533,11 @@ class Outcome:
 
 
 def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_slope=DEFAULT_SMALL_SLOPE,
-                  integer_below=INTEGER_BELOW, normalisation="mass") -> Outcome:
+                  integer_below=INTEGER_BELOW, normalisation="mass", turnover="exact") -> Outcome:
     """Place one collision's outcome (mass fractions ``f_lr``, ``f_lf`` of M_tot and cumulative
     slope ``q``) into bins with mass edges ``mass_edges`` [kg] (n + 1, increasing).
-    ``normalisation``: one of :data:`TAIL_NORMALISATIONS` (see there)."""
+    ``normalisation``: one of :data:`TAIL_NORMALISATIONS`; ``turnover``: one of
+    :data:`TAIL_TURNOVERS` (see there). ``turnover`` of the result is the exact u_t."""
     M_target, m_projectile = float(M_target), float(m_projectile)
     if not (M_target > 0 and m_projectile >= 0 and np.isfinite(M_target + m_projectile)):
         raise ValueError("M_target must be > 0 kg and m_projectile >= 0 kg")
@@ -505,11 +552,12 @@ def fragment_bins(M_target, m_projectile, f_lr, f_lf, q, mass_edges, *, small_sl
     if medges.ndim != 1 or medges.size < 2 or np.any(np.diff(medges) <= 0):
         raise ValueError("mass_edges must be a 1-D increasing array of at least 2 edges")
     c_max = tail_c_max(normalisation)
+    edge = tail_edge_turnover(turnover)
     qc = float(np.clip(q, *Q_RANGE))
     n = medges.size - 1
     gn, gm = np.zeros(n), np.zeros(n)
     Mlr, lr_bin, Mlf, below, _ = _event(M_target, m_projectile, float(f_lr), float(f_lf), qc, float(small_slope),
-                                        medges, -1, float(integer_below), c_max, 1.0, gn, gm)
+                                        medges, -1, float(integer_below), c_max, edge, 1.0, gn, gm)
     Mtot = M_target + m_projectile
     Mej = Mtot - Mlr
     if Mlf > 0 and Mej - Mlf > 0:
