@@ -16,7 +16,8 @@ Boulder code's five-seed band (and the 4 Gyr main-belt seed's CPU time).
     PYTHONPATH=src python benchmarks/bench_collisional.py timing --t-end 200
     PYTHONPATH=src python benchmarks/bench_collisional.py accuracy --t-end 500 --seeds 3 [--cases limits bins]
     PYTHONPATH=src python benchmarks/bench_collisional.py band [--seeds 1 2 3 4 5] [--boulder-ob DIR] [--gyr4]
-        [--limits MAX_LOSS TARGET_LOSS MAX_COURANT] [--save FILE.csv]
+        [--limits MAX_LOSS TARGET_LOSS MAX_COURANT] [--set SECTION.KEY=VALUE ...] [--save FILE.csv]
+    PYTHONPATH=src python benchmarks/bench_collisional.py rates [--set SECTION.KEY=VALUE ...]
     PYTHONPATH=src python benchmarks/bench_collisional.py scatter A.csv B.csv|boulder
     PYTHONPATH=src python benchmarks/bench_collisional.py decompose [--seeds 1 2 3] [--d 10] [--classes 10 20 50 100 200]
 
@@ -26,7 +27,9 @@ the six N(>=D) per seed; each seed is also judged against the band of the Boulde
 scatter: two such files ("boulder": the Boulder code's 15 seeds), mean and standard deviation of
 each N(>=D), the variance ratio with its two-sided F-test and the Brown-Forsythe test (Levene's
 with medians, robust to an outlying seed). decompose: which collisions make the main belt's
-N(>=D) differ between seeds, see its docstring.)
+N(>=D) differ between seeds, see its docstring. rates: no draws; the expected net change per Myr
+of the main belt's N(>=D) from its own collisions at t = 0 against the Boulder code's, see
+:func:`rates`. --set overrides an entry of the example, e.g. --set fragments.tail_turnover='"exact"'.)
 """
 from __future__ import annotations
 
@@ -70,6 +73,17 @@ BOULDER_1P4GYR_MORE = [[1830256.5, 10753.4, 218.4, 5712.8, 31.9, 1.0],
                        [1576162.2, 10977.7, 223.7, 5552.1, 32.6, 1.0],
                        [1088248.9, 10091.2, 224.0, 6757.9, 38.9, 1.0],
                        [1427859.5, 10679.2, 221.4, 5418.7, 32.9, 1.0]]
+
+#: Expected net change per Myr of the main belt's N(>=D) by main belt on main belt collisions at
+#: t = 0 (the test_flora initial bins), from the lower edge of our bin k (key; the Boulder code's
+#: bin k + 1) upwards: the Boulder code's ucrm_step_ij at 6162461 (its coll_rate, focusing_factor,
+#: ucrm_ejecta_mass, ucrm_partition, tail bins from ucrm_update_arrs) with its stochastic rounding
+#: replaced by the expectation (ncoll x dt), dt = 1 Myr, read from its npop_change of targets and
+#: projectiles (a small Fortran driver of ours linked against a local build; issue 11, session 5).
+BOULDER_T0_NET = {0: 1.018208e+12, 6: 1.168942e+11, 12: 1.332983e+10, 18: 1.507438e+09, 24: 1.716864e+08,
+                  30: 1.897384e+07, 36: 1968741, 42: 190835.4, 48: 17450.84, 51: 4912.827, 54: 1237.507,
+                  57: 261.4205, 60: 26.94406, 63: -8.689883, 66: -5.88168, 69: -2.094272, 72: -0.5685709,
+                  75: -0.2858599, 81: -0.04072652, 87: -0.006110621}
 
 #: Before issue 11 (commit 6a40dd1): seed 1 of examples/main_belt_flora.toml, CPU seconds
 #: (time.process_time, NUMBA_NUM_THREADS=1, numba caches warm), 2 cores shared with a 2-thread job.
@@ -161,11 +175,23 @@ def _cpu():
     return r.ru_utime + r.ru_stime
 
 
-def whole_run(path, seed, limits=None):
+def apply_overrides(raw, overrides):
+    """Set ``SECTION.KEY=VALUE`` entries (VALUE in TOML, e.g. '"bin_edge"' or 0.5) in a raw config."""
+    for item in overrides or ():
+        key, _, value = item.partition("=")
+        section, _, name = key.partition(".")
+        if not (section and name and value):
+            raise SystemExit(f"--set wants SECTION.KEY=VALUE, got {item!r}")
+        raw.setdefault(section, {})[name] = tomllib.loads(f"v = {value}")["v"]
+    return raw
+
+
+def whole_run(path, seed, limits=None, overrides=None):
     """One seed of a whole example run (CPU s, SeedResult, Run) after a short warm-up run;
-    ``limits``: (max_loss_fraction, target_loss_fraction, max_courant) instead of the example's."""
+    ``limits``: (max_loss_fraction, target_loss_fraction, max_courant) instead of the example's;
+    ``overrides``: SECTION.KEY=VALUE entries (see :func:`apply_overrides`)."""
     from collisional.io import Run
-    raw = tomllib.loads(Path(path).read_text())
+    raw = apply_overrides(tomllib.loads(Path(path).read_text()), overrides)
     if limits is not None:
         raw.setdefault("numerics", {}).update(zip(("max_loss_fraction", "target_loss_fraction", "max_courant"),
                                                   limits))
@@ -215,7 +241,7 @@ def band(args):
           + " | | |")
     cpus, vals, steps = [], [], []
     for seed in args.seeds:
-        cpu, res, run = whole_run(EXAMPLE, seed, args.limits)
+        cpu, res, run = whole_run(EXAMPLE, seed, args.limits, args.set)
         cpus.append(cpu)
         steps.append(res.stats["steps"])
         v = np.concatenate([run.cumulative_at(p, "final", np.array(D_KM) * 1e3) for p in run.populations])
@@ -238,7 +264,7 @@ def band(args):
     print(f"\nCPU s per seed: before {BEFORE['cpu_s_per_seed']:.1f}, after {np.mean(cpus):.2f} "
           f"(min {np.min(cpus):.2f}, max {np.max(cpus):.2f}): {BEFORE['cpu_s_per_seed'] / np.mean(cpus):.1f}x")
     if args.gyr4:
-        cpu, res, _ = whole_run(EXAMPLE_4GYR, args.seeds[0], args.limits)
+        cpu, res, _ = whole_run(EXAMPLE_4GYR, args.seeds[0], args.limits, args.set)
         print(f"main belt alone, 4 Gyr, seed {args.seeds[0]}: {cpu:.2f} CPU s, {res.stats['steps']} steps, "
               f"worst step mass error {res.stats['worst_step_mass_error']:.1e}")
 
@@ -319,6 +345,42 @@ def decompose(args):
               f"regression slope {slope:.2f} (the share of injected bodies still there at the end)")
 
 
+def rates(args):
+    """Expected net change per Myr of the main belt's N(>=D) from main belt on main belt
+    collisions at t = 0, ours (the example's pair table; counts = rate x 1 Myr, not drawn;
+    remnants that stay in their bin not moved across its edge, as the Boulder code keeps them
+    in their moving bin) against the Boulder code's (:data:`BOULDER_T0_NET`). Gains and losses
+    of the same bins cancel in these sums, so a difference shows which model puts more bodies
+    into the bins above D (fragments, remnants) net of what it removes (targets, projectiles);
+    no seed scatter enters."""
+    from collisional.evolution import _apply, _step_rates
+    raw = apply_overrides(tomllib.loads(EXAMPLE.read_text()), args.set)
+    raw["run"]["output"] = ""
+    cfg = load_config(raw, base_dir=EXAMPLE.parent)
+    eng = Engine(cfg.spec)
+    pt = eng.outcomes()
+    N = np.stack([p.number for p in cfg.spec.populations]).astype(float)
+    M = np.stack([p.mass for p in cfg.spec.populations]).astype(float)
+    P, n = N.shape
+    mean = np.where(N > 0, M / np.where(N > 0, N, 1.0), eng.m_nominal)
+    Next = np.concatenate((eng.tail_counts(N)[0], N), axis=1)
+    rate, phi, act = np.empty(pt.tp.size), np.empty(pt.tp.size), np.empty(pt.tp.size, np.int64)
+    _step_rates(pt.blocks, pt.sig, pt.is_self, pt.tp, pt.pp, pt.K, pt.L, pt.G, pt.stays, pt.dlog, N, Next,
+                eng.ln_mass_ratio, eng.lnr, rate, phi, *(np.zeros((P, n)) for _ in range(3)), act)
+    sel = (pt.tp == 0) & (pt.pp == 0) & (rate > 0)
+    counts = np.where(sel, rate * 1e6 * YEAR, 0.0)
+    gain_n, gain_m, removed, eroded = (np.zeros((P, n)) for _ in range(4))
+    _apply(np.flatnonzero(sel).astype(np.int64), counts, np.zeros_like(counts), phi, pt.pf, pt.pi, pt.tab, eng.medges,
+           pt.E, pt.F, pt.cls_pop, float(cfg.spec.integer_below), mean, eng.tail_mass, gain_n, gain_m,
+           np.zeros(P), removed, np.zeros(P), eroded)
+    cum = np.cumsum((gain_n - removed)[0, ::-1])[::-1]
+    print(f"# main belt on main belt at t = 0, expected net change of N(>=D) per Myr; overrides: {args.set or 'none'}")
+    print("| D (lower edge of bin k) [km] | k | ours | Boulder code | ours / Boulder |")
+    print("|---|---|---|---|---|")
+    for k, b in BOULDER_T0_NET.items():
+        print(f"| {cfg.spec.grid.edges[k] / 1e3:.4g} | {k} | {cum[k]:.4g} | {b:.4g} | {cum[k] / b:.3f} |")
+
+
 def scatter(args):
     from scipy import stats
     def load(f):            # "boulder": the Boulder code's 15 seeds (no CPU s or steps recorded here)
@@ -370,6 +432,10 @@ def main():
     b.add_argument("--limits", type=float, nargs=3, metavar=("MAX_LOSS", "TARGET_LOSS", "MAX_COURANT"),
                    help="step limits instead of the examples' (the defaults of Numerics: 0.2 0.1 0.5)")
     b.add_argument("--save", help="write seed, CPU s, steps and the six N(>=D) per seed to this CSV file")
+    b.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override an entry of the example (TOML value), e.g. fragments.tail_turnover='\"exact\"'")
+    r = sub.add_parser("rates")
+    r.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE", help="as for band")
     dc = sub.add_parser("decompose")
     dc.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5])
     dc.add_argument("--d", type=float, default=10.0, help="diameter [km]: the bins from the first lower edge >= it")
@@ -379,7 +445,8 @@ def main():
     sc.add_argument("a", help="CSV file of band --save")
     sc.add_argument("b", help="CSV file of band --save, or 'boulder' (the Boulder code's 15 seeds)")
     args = ap.parse_args()
-    {"timing": timing, "accuracy": accuracy, "band": band, "scatter": scatter, "decompose": decompose}[args.what](args)
+    {"timing": timing, "accuracy": accuracy, "band": band, "scatter": scatter, "decompose": decompose,
+     "rates": rates}[args.what](args)
 
 
 if __name__ == "__main__":
