@@ -25,6 +25,10 @@ Fragment model (per event; D_lf the diameter of the largest fragment, u = D/D_lf
   "largest_fragment" normalisation keeps C = 1 and books the rest below the grid (the Boulder
   code's ``ucrm_partition``: the law starts at the largest fragment, the rest of the ejecta
   goes to its dust bin); the default "mass" keeps C > 1 (see :data:`TAIL_NORMALISATIONS`).
+  The "bin_edge" turnover (:data:`TAIL_TURNOVERS`) moves u_t up to the grid edge at or above it
+  and books what the tail then cannot hold below the grid (the Boulder code's ``ucrm_partition``
+  switches to the shallower slope at a bin edge; it makes up to (bin diameter ratio)^(-q-2.5)
+  fewer fragments below the turnover than the exact one).
 
 Binning. The tail is walked bin by bin from D_lf downwards. Where the number of bodies that
 the ``count`` identical events put into the bins so far is below ``integer_below`` (1e4, the
