@@ -7,10 +7,12 @@ with the new coefficients, usable (and registrable) like any other relation.
 
 :func:`derive_from_summary` does it for the summary table of a sweep (``breakups sweep``), with
 uncertainties from the scatter over impact angles; ``fits.relations.get("derived:DIR/summary.csv")``
-gives its relation by name.
+gives its relation by name. :func:`compare_forms` fits alternative forms with free coefficients
+next to the paper's and compares them (RMS, AIC, BIC).
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -58,7 +60,7 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
         y = np.asarray(y, float)
         if y.shape != x.shape:
             raise ValueError(f"each measured quantity must have the shape of x, got {y.shape}")
-        ok = np.isfinite(y) & ((y > 0) if log else True)
+        ok = _usable(y, log)
         if np.count_nonzero(ok) < len(names) + 1:
             raise ValueError(f"need at least {len(names) + 1} finite points to fit {names}, got {np.count_nonzero(ok)}")
         target = np.log10(y[ok]) if log else y[ok]
@@ -86,6 +88,39 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
 _QUANTITIES = (("largest_remnant", "m_lr", True), ("largest_fragment", "m_lf", True), ("slope", "q", False))
 
 
+def _usable(y, log):
+    """The entries of ``y`` a fit can use: finite, and > 0 where fitted in log10."""
+    y = np.asarray(y, float)
+    return np.isfinite(y) & ((y > 0) if log else True)
+
+
+def _finished_runs(summary):
+    """The finished runs of a sweep summary (a summary.csv path, or read_summary's {column: array}):
+    (label, table, done mask, x, v_imp [m/s], {model: values}).
+    x = Q_eff/Q*_D; M_lr, M_lf are taken from fractions of M_pb to fractions of
+    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities)."""
+    from breakups.summary import read_summary
+
+    label, s = ("summary table", summary) if isinstance(summary, Mapping) else (summary, read_summary(summary))
+    done = np.asarray(s["status"]) == "done"
+    if np.count_nonzero(done) < 4:
+        raise ValueError(f"{label}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
+    x, v = np.asarray(s["q_eff_ratio"], float)[done], np.asarray(s["v_imp"], float)[done]
+    to_tot = 1.0 / (1.0 + (np.asarray(s["d_proj"], float)[done] / np.asarray(s["d_pb"], float)[done]) ** 3)
+    data = {"largest_remnant": np.asarray(s["m_lr"], float)[done] * to_tot,
+            "largest_fragment": np.asarray(s["m_lf"], float)[done] * to_tot,
+            "slope": np.asarray(s["q"], float)[done]}
+    return label, s, done, x, v, data
+
+
+def _fittable(label, data):
+    """{model: values, or None with fewer than 4 usable}: what the paper's forms are fitted to."""
+    fitted = {m: data[m] if np.count_nonzero(_usable(data[m], log)) > 3 else None for m, _, log in _QUANTITIES}
+    if all(y is None for y in fitted.values()):
+        raise ValueError(f"{label}: no quantity (m_lr, m_lf, q) has 4 finite values to fit")
+    return fitted
+
+
 def derive_from_summary(path, **policies) -> DerivedRelation:
     """Refit Eqs. (21), (23), (24) to the finished runs of a sweep's summary.csv (``breakups sweep``).
 
@@ -96,20 +131,8 @@ def derive_from_summary(path, **policies) -> DerivedRelation:
     take the pooled value), and the final fit uses these sigmas (absolute). ``policies``: v_policy,
     x_policy of the returned relation.
     """
-    from breakups.summary import read_summary
-
-    s = read_summary(path)
-    done = s["status"] == "done"
-    if np.count_nonzero(done) < 4:
-        raise ValueError(f"{path}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
-    x, v = s["q_eff_ratio"][done], s["v_imp"][done]
-    to_tot = 1.0 / (1.0 + (s["d_proj"][done] / s["d_pb"][done]) ** 3)
-    data = {"largest_remnant": s["m_lr"][done] * to_tot, "largest_fragment": s["m_lf"][done] * to_tot,
-            "slope": s["q"][done]}
-    fitted = {m: data[m] if np.count_nonzero(np.isfinite(data[m]) & (data[m] > 0 if log else True)) > 3 else None
-              for m, _, log in _QUANTITIES}
-    if all(y is None for y in fitted.values()):
-        raise ValueError(f"{path}: no quantity (m_lr, m_lf, q) has 4 finite values to fit")
+    label, s, done, x, v, data = _finished_runs(path)
+    fitted = _fittable(label, data)
     first = refit_sevecek2017(x, v, **fitted, **policies)
     groups = np.unique(np.column_stack([s["d_proj"][done], v]), axis=0, return_inverse=True)[1].ravel()
     sigma = {}
