@@ -12,6 +12,7 @@ next to the paper's and compares them (RMS, AIC, BIC).
 """
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -166,6 +167,197 @@ def _scatter_over_angles(r, groups):
     out[~np.isfinite(out) | (out == 0)] = np.sqrt(ss / dof)
     return out
 
+
+
+# --------------------------------------------------------------------------------------------
+# Alternative forms. v is in km/s inside them, x = Q_eff/Q*_D; the masses are modelled in log10.
+@dataclass(frozen=True)
+class Form:
+    """A functional form with free coefficients for one quantity (``m_lr``, ``m_lf``: log10 of the
+    fraction of M_tot; ``q``: linear): ``model(x, v_kms, *params)`` in that space, the starting
+    points tried (the best fit is kept: the broken forms have local minima) and the bounds."""
+
+    name: str
+    quantity: str
+    params: tuple
+    starts: tuple
+    model: object
+    bounds: tuple = (-np.inf, np.inf)
+
+
+def _linear_then_power(x, x_b, c, eta):
+    """1 - x/2 below x_b, c x^eta above, in log10 (the linear law reaches 0 only at x = 2)."""
+    return np.log10(np.where(x < x_b, 1.0 - 0.5 * np.minimum(x, x_b), c * np.power(x, eta)))
+
+
+def _sfd_k(t, q1, q2):
+    from fits.sfd import two_slope_K
+
+    return two_slope_K(t, q1, q2, k=10.0)
+
+
+#: The alternatives to Eqs. (21), (23), (24) that :func:`compare_forms` fits by default.
+#:
+#: M_lr (fraction of M_tot, fitted in log10):
+#:
+#: * ``linear_break``: the linear law M_lr = 1 - x/2 that Benz & Asphaug (1999, Icarus 142, 5)
+#:   found around Q*_D and Morbidelli et al. (2009, Icarus 204, 558) use below x = 1 (they go on
+#:   linearly with slope -0.35 above, :class:`fits.relations.Morbidelli2009`), here continued above
+#:   a free break x_b by a power law of free slope s, continuous at x_b:
+#:   (1 - x_b/2) (x/x_b)^-s. Speed-independent, as these laws are. 2 parameters.
+#: * ``leinhardt_stewart2012``: the universal law of Leinhardt & Stewart (2012, ApJ 745, 79),
+#:   -0.5 (x - 1) + 0.5 below x = 1.8, and their super-catastrophic power law C x^eta above
+#:   (they give eta = -1.5 and C = 0.1 * 1.8^1.5, continuous); C and eta free. Their x is
+#:   Q_R/Q*_RD, here Q_eff/Q*_D. 2 parameters.
+#: * ``logistic_v``: 1 / (1 + 10^(w (log10 x - c0 - c1 (v - 5)))), a logistic in log10 x whose
+#:   centre (the x of M_lr = 1/2) moves with speed. Eq. (23) is itself of this type,
+#:   1 / (1 + A(v) x^beta(v)), with four constants fixed (56, 0.8, 8, 0.7); here the width is one
+#:   free constant and the centre linear in v. 3 parameters.
+#:
+#: M_lf (fraction of M_tot, in log10):
+#:
+#: * ``power_law_v``: log10 M_lf = a + b log10 x + c (v - 5): the power law in x of Morbidelli
+#:   et al. (2009) and Vernazza et al. (2018, A&A 618, A154) below their turnover (8e-3 x and
+#:   8e-3 x^1.4), with a speed term, since the paper's Fig. 4 shows M_lf falling with v. 3 parameters.
+#: * ``broken_power_law_v``: log10 M_lf = a + c (v - 5) + K(log10 x - log10 x_0), K the smooth
+#:   two-slope function of Eq. (17) (``fits.sfd.two_slope_K``) with slopes q1 above and q2 below
+#:   the break x_0, and k = 10 fixed as the paper fixes it for Eq. (17): M_lf rises with x in
+#:   cratering and must fall in the super-catastrophic regime (the paper, below Eq. 24). 5 parameters.
+#:
+#: q (linear):
+#:
+#: * ``linear_logx_v``: q = a + b log10 x + c (v - 5), the simplest form with both of the trends
+#:   of Fig. 4 (q flattens with x and with v). 3 parameters.
+ALTERNATIVE_FORMS = (
+    Form("linear_break", "m_lr", ("x_b", "s"), ((1.0, 1.5), (0.3, 1.0), (1.8, 2.0)),
+         lambda x, v, x_b, s: _linear_then_power(x, x_b, (1 - 0.5 * x_b) * x_b ** s, -s),
+         ((0.01, 0.0), (1.99, 20.0))),
+    Form("leinhardt_stewart2012", "m_lr", ("C", "eta"), ((0.1 * 1.8 ** 1.5, -1.5), (0.5, -0.5)),
+         lambda x, v, c, eta: _linear_then_power(x, 1.8, c, eta), ((1e-6, -20.0), (100.0, 5.0))),
+    Form("logistic_v", "m_lr", ("w", "c0", "c1"), ((1.0, 0.0, 0.2), (2.0, 0.5, 0.0)),
+         lambda x, v, w, c0, c1: -np.log10(1.0 + 10.0 ** np.minimum(w * (np.log10(x) - c0 - c1 * (v - 5.0)), 300.0))),
+    Form("power_law_v", "m_lf", ("a", "b", "c"), ((-2.0, 0.5, 0.0),),
+         lambda x, v, a, b, c: a + b * np.log10(x) + c * (v - 5.0)),
+    Form("broken_power_law_v", "m_lf", ("a", "c", "q1", "q2", "log10_x0"),
+         ((-2.0, 0.0, -1.0, 1.0, 0.0), (-2.0, 0.0, -0.5, 0.5, -1.0), (-2.0, 0.0, -1.0, 0.5, 0.7)),
+         lambda x, v, a, c, q1, q2, lx0: a + c * (v - 5.0) + _sfd_k(np.log10(x) - lx0, q1, q2),
+         ((-np.inf, -np.inf, -np.inf, -np.inf, -2.5), (np.inf, np.inf, np.inf, np.inf, 1.5))),
+    Form("linear_logx_v", "q", ("a", "b", "c"), ((-3.0, 0.5, 0.0),),
+         lambda x, v, a, b, c: a + b * np.log10(x) + c * (v - 5.0)),
+)
+
+#: the paper's form of each quantity and its free coefficients (:func:`refit_sevecek2017`)
+_PAPER_FORMS = {"m_lr": ("sevecek2017_eq23", ("lr_a", "lr_b")), "m_lf": ("sevecek2017_eq24", ("lf_a", "lf_b", "lf_c")),
+                "q": ("sevecek2017_eq21", ("q_v", "q_x"))}
+
+
+@dataclass(frozen=True)
+class FormFit:
+    """One form fitted to one quantity: ``n_params`` free coefficients (``params``) on ``n_points``
+    runs; ``rms`` of the residuals (dex for m_lr, m_lf); ``aic``, ``bic`` of the Gaussian
+    likelihood with the fitted variance (RSS/n, counted as one more parameter); ``d_aic``,
+    ``d_bic``: this form's minus the paper's (negative: better than the paper's)."""
+
+    quantity: str
+    form: str
+    n_params: int
+    n_points: int
+    rms: float
+    aic: float
+    bic: float
+    d_aic: float
+    d_bic: float
+    params: dict
+
+
+def _scores(residuals, n_params):
+    n = residuals.size
+    var = float(np.mean(residuals ** 2))
+    minus_2lnl = n * (np.log(2 * np.pi * max(var, 1e-300)) + 1.0)
+    k = n_params + 1  # the variance
+    return np.sqrt(var), minus_2lnl + 2 * k, minus_2lnl + k * np.log(n)
+
+
+def _fit_form(form, x, v, y):
+    """Least squares of ``form`` to y (in its space) over the runs; the best of its starts."""
+    from scipy.optimize import OptimizeWarning
+
+    best = None
+    for p0 in form.starts:
+        try:
+            with warnings.catch_warnings():  # the covariance is not used
+                warnings.simplefilter("ignore", OptimizeWarning)
+                popt, _ = curve_fit(lambda _, *p: form.model(x, v, *p), np.zeros(x.size), y, p0=p0,
+                                    bounds=form.bounds, method="trf", max_nfev=20000)
+        except RuntimeError:  # did not converge from this start
+            continue
+        rss = float(np.sum((y - form.model(x, v, *popt)) ** 2))
+        if np.isfinite(rss) and (best is None or rss < best[0]):
+            best = (rss, popt)
+    if best is None:
+        raise ValueError(f"{form.quantity}: the form {form.name} did not converge from any start")
+    return best[1]
+
+
+def compare_forms(summary, quantities=("m_lr", "m_lf", "q"), forms=ALTERNATIVE_FORMS) -> list[FormFit]:
+    """Fit the paper's forms and ``forms`` (:data:`ALTERNATIVE_FORMS`) to the finished runs of a
+    sweep summary (a summary.csv path, or read_summary's {column: array}) and score them.
+
+    The runs, x = Q_eff/Q*_D, the M_pb -> M_tot conversion and the usable points (finite; > 0 for
+    the masses) are those of :func:`derive_from_summary`; the paper's forms are its first,
+    unweighted fit (:func:`refit_sevecek2017` of every quantity with 4 usable points). Every form
+    is fitted unweighted, by least squares in log10 for m_lr and m_lf and linearly for q, so that
+    all are scored alike: the RMS residual and AIC = -2 ln L + 2k, BIC = -2 ln L + k ln n of the
+    Gaussian likelihood with the fitted variance (k = coefficients + 1). A BIC lower by more than
+    about 10 is strong evidence for a form (Kass & Raftery 1995). Returns one :class:`FormFit` per
+    (quantity, form), the paper's form first. A quantity with fewer usable runs than a form has
+    coefficients + 1 (for the variance) is a ValueError naming it.
+    """
+    label, _, _, x, v, data = _finished_runs(summary)
+    models = {col: (model, log) for model, col, log in _QUANTITIES}
+    unknown = [q for q in quantities if q not in models]
+    if unknown:
+        raise ValueError(f"unknown quantity {unknown[0]!r}; choose from m_lr, m_lf, q")
+    ok = {col: _usable(data[m], log) for col, (m, log) in models.items()}
+    for col in quantities:
+        most = max([len(_PAPER_FORMS[col][1])] + [len(f.params) for f in forms if f.quantity == col])
+        if np.count_nonzero(ok[col]) < most + 2:
+            raise ValueError(f"{label}: {col} has {np.count_nonzero(ok[col])} usable run(s); its forms need at least "
+                             f"{most + 2} (up to {most} coefficients and the variance, and one more)")
+    from scipy.optimize import OptimizeWarning
+
+    with warnings.catch_warnings():  # only the coefficients are used, not their covariance
+        warnings.simplefilter("ignore", OptimizeWarning)
+        paper = refit_sevecek2017(x, v, **_fittable(label, data)).relation
+    out = []
+    for col in quantities:
+        model, log = models[col]
+        sel = ok[col]
+        y = np.log10(data[model][sel]) if log else data[model][sel]
+        pred = getattr(paper, model)(x[sel], v[sel])
+        name, names = _PAPER_FORMS[col]
+        fits = [(name, len(names), y - (np.log10(pred) if log else pred),
+                 {n: getattr(paper.coefficients, n) for n in names})]
+        for form in (f for f in forms if f.quantity == col):
+            popt = _fit_form(form, x[sel], v[sel] / 1e3, y)
+            fits.append((form.name, len(form.params), y - form.model(x[sel], v[sel] / 1e3, *popt),
+                         dict(zip(form.params, map(float, popt)))))
+        _, aic0, bic0 = _scores(fits[0][2], len(names))
+        for name, k, r, params in fits:
+            rms, aic, bic = _scores(r, k)
+            out.append(FormFit(col, name, k, r.size, rms, aic, bic, aic - aic0, bic - bic0, params))
+    return out
+
+
+def format_comparison(fits) -> str:
+    """The :func:`compare_forms` results as a text table, one line per (quantity, form)."""
+    lines = [f"{'quantity':8} {'form':22} {'k':>2} {'n':>4} {'rms':>8} {'AIC':>8} {'BIC':>8} {'dAIC':>7} {'dBIC':>7}"
+             "  coefficients (dAIC, dBIC: minus the paper's form; rms in dex for m_lr, m_lf)"]
+    for f in fits:
+        coefficients = " ".join(f"{k}={v:.4g}" for k, v in f.params.items())
+        lines.append(f"{f.quantity:8} {f.form:22} {f.n_params:2d} {f.n_points:4d} {f.rms:8.4f} {f.aic:8.1f} "
+                     f"{f.bic:8.1f} {f.d_aic:7.1f} {f.d_bic:7.1f}  {coefficients}")
+    return "\n".join(lines)
 
 
 _PANELS = (("m_lr", "largest_remnant", "M_lr / M_pb", "Mlr"), ("m_lf", "largest_fragment", "M_lf / M_pb", "Mlf"),
