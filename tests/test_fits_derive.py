@@ -149,3 +149,91 @@ def test_durda_match_takes_the_nearest_angle_then_the_nearest_q_ratio():
     assert durda_match(1.6, 6.5e3, 45.0, same_q)[0].name == "fast"      # equal Q/Q*_D: speed decides
     assert durda_match(0.6, 3e3, 45.0, library)[0].name == "a"
     assert impact_energy(D, best.d_proj, best.v_imp) / q_star == pytest.approx(q)
+
+
+# ---------------------------------------------------------------------------------------------
+# fits.derive.compare_forms: the paper's forms next to alternatives with free coefficients
+
+def test_compare_forms_on_the_papers_relations(tmp_path):
+    """Runs drawn from Eqs. (21)-(24) with 0.05 (dex) scatter: the paper's form has the lowest
+    BIC of each quantity and its RMS residual is the scatter (within 20 %)."""
+    from fits.derive import compare_forms, format_comparison
+
+    path = synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.05)
+    fits = compare_forms(path)
+    assert [(f.quantity, f.form) for f in fits] == [
+        ("m_lr", "sevecek2017_eq23"), ("m_lr", "linear_break"), ("m_lr", "leinhardt_stewart2012"),
+        ("m_lr", "logistic_v"), ("m_lf", "sevecek2017_eq24"), ("m_lf", "power_law_v"),
+        ("m_lf", "broken_power_law_v"), ("q", "sevecek2017_eq21"), ("q", "linear_logx_v")]
+    for f in fits:
+        if f.form.startswith("sevecek2017"):
+            assert f.d_bic == 0.0 and f.rms == pytest.approx(0.05, rel=0.2), f
+            assert f.n_points == (125 if f.quantity != "m_lr" else 122)  # 3 runs without a largest remnant
+        else:
+            assert f.d_bic > 2.0, f  # lowest: no alternative within 2 of the paper's form
+        assert f.n_params == len(f.params)
+        assert f.aic - f.bic == pytest.approx((f.n_params + 1) * (2 - np.log(f.n_points)))
+    table = format_comparison(fits)
+    assert len(table.splitlines()) == len(fits) + 1 and "lr_a=" in table and "dBIC" in table
+    # a table of read_summary's columns works as the file does
+    from breakups.summary import read_summary
+
+    assert compare_forms(read_summary(path), quantities=("q",)) == [f for f in fits if f.quantity == "q"]
+
+
+ALTERNATIVE_TRUTHS = {"logistic_v": (1.5, 0.2, 0.1), "broken_power_law_v": (-2.0, -0.1, -1.0, 0.8, 0.3),
+                      "linear_logx_v": (-3.0, 0.8, -0.1)}
+
+
+@pytest.mark.parametrize("name", sorted(ALTERNATIVE_TRUTHS))
+def test_compare_forms_picks_the_alternative_the_runs_come_from(tmp_path, name):
+    """Runs drawn from an alternative form (0.05 scatter, the paper's 125 scenes): it wins by more
+    than 10 in BIC (strong evidence) over every other form, and recovers its coefficients."""
+    from breakups.summary import read_summary
+    from fits.derive import ALTERNATIVE_FORMS, compare_forms
+
+    form = next(f for f in ALTERNATIVE_FORMS if f.name == name)
+    s = read_summary(synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.05))
+    y = form.model(s["q_eff_ratio"], s["v_imp"] / 1e3, *ALTERNATIVE_TRUTHS[name])
+    y = y + np.random.default_rng(1).normal(0, 0.05, y.size)
+    s[form.quantity] = y if form.quantity == "q" else 10 ** y * (1 + (s["d_proj"] / s["d_pb"]) ** 3)  # of M_pb
+    fits = {f.form: f for f in compare_forms(s, quantities=(form.quantity,))}
+    best = fits.pop(name)
+    assert all(f.bic - best.bic > 10 for f in fits.values()), [(f.form, f.bic - best.bic) for f in fits.values()]
+    assert best.d_bic < -10 and best.rms == pytest.approx(0.05, rel=0.2)
+    assert list(best.params.values()) == pytest.approx(ALTERNATIVE_TRUTHS[name], rel=0.15, abs=0.05)
+
+
+def test_compare_forms_on_the_leinhardt_stewart_law(tmp_path):
+    """Runs drawn from Leinhardt & Stewart's (2012) law, 1 - x/2 below 1.8 and 0.1 (x/1.8)^-1.5
+    above: it beats Eq. (23) and the logistic clearly and recovers C, eta; the linear law with a
+    free break is the same law at x_b = 1.8 (continuous there), so it fits as well."""
+    from breakups.summary import read_summary
+    from fits.derive import compare_forms
+
+    s = read_summary(synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.05))
+    x = s["q_eff_ratio"]
+    truth = np.where(x < 1.8, 1 - x / 2, 0.1 * (x / 1.8) ** -1.5)
+    s["m_lr"] = truth * 10 ** np.random.default_rng(2).normal(0, 0.05, x.size) * (1 + (s["d_proj"] / s["d_pb"]) ** 3)
+    fits = {f.form: f for f in compare_forms(s, quantities=("m_lr",))}
+    ls = fits["leinhardt_stewart2012"]
+    assert ls.d_bic < -100 and fits["logistic_v"].bic - ls.bic > 10
+    assert ls.params["C"] == pytest.approx(0.1 * 1.8 ** 1.5, rel=0.1) and ls.params["eta"] == pytest.approx(-1.5, abs=0.1)
+    assert abs(fits["linear_break"].bic - ls.bic) < 10 and fits["linear_break"].params["x_b"] == pytest.approx(1.8, abs=0.1)
+
+
+def test_compare_forms_refuses_too_few_runs(tmp_path):
+    from breakups.summary import read_summary
+    from fits.derive import compare_forms
+
+    s = read_summary(synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.05))
+    s["m_lf"][4:] = np.nan  # 4 runs left with an M_lf; the broken power law has 5 coefficients
+    with pytest.raises(ValueError, match=r"^summary table: m_lf has 4 usable run\(s\); its forms need at least 7") as e:
+        compare_forms(s)
+    assert "\n" not in str(e.value)
+    assert [f.quantity for f in compare_forms(s, quantities=("m_lr", "q"))][-1] == "q"  # the others still work
+    s["m_lf"][:] = -1.0  # no positive masses: nothing to take the log10 of
+    with pytest.raises(ValueError, match="m_lf has 0 usable"):
+        compare_forms(s, quantities=("m_lf",))
+    with pytest.raises(ValueError, match="unknown quantity 'c'"):
+        compare_forms(s, quantities=("c",))
