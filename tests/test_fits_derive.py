@@ -218,8 +218,10 @@ def test_compare_forms_on_the_leinhardt_stewart_law(tmp_path):
     fits = {f.form: f for f in compare_forms(s, quantities=("m_lr",))}
     ls = fits["leinhardt_stewart2012"]
     assert ls.d_bic < -100 and fits["logistic_v"].bic - ls.bic > 10
-    assert ls.params["C"] == pytest.approx(0.1 * 1.8 ** 1.5, rel=0.1) and ls.params["eta"] == pytest.approx(-1.5, abs=0.1)
-    assert abs(fits["linear_break"].bic - ls.bic) < 10 and fits["linear_break"].params["x_b"] == pytest.approx(1.8, abs=0.1)
+    assert ls.params["C"] == pytest.approx(0.1 * 1.8 ** 1.5, rel=0.1)
+    assert ls.params["eta"] == pytest.approx(-1.5, abs=0.1)
+    assert abs(fits["linear_break"].bic - ls.bic) < 10
+    assert fits["linear_break"].params["x_b"] == pytest.approx(1.8, abs=0.1)
 
 
 def test_compare_forms_refuses_too_few_runs(tmp_path):
@@ -237,3 +239,27 @@ def test_compare_forms_refuses_too_few_runs(tmp_path):
         compare_forms(s, quantities=("m_lf",))
     with pytest.raises(ValueError, match="unknown quantity 'c'"):
         compare_forms(s, quantities=("c",))
+
+
+def test_sweep_compare_forms_command(tmp_path, capsys):
+    """``breakups sweep -o DIR --compare-forms`` prints the table for the runs in DIR, runs and
+    draws nothing; a quantity with too few runs gets one line saying so."""
+    from breakups.cli import main
+    from breakups.summary import COLUMNS, read_summary, write_summary
+
+    out = tmp_path / "sweep"
+    out.mkdir()
+    path = synthetic_summary(out / "summary.csv", Sevecek2017Coefficients(), 0.05)
+    assert main(["sweep", "-o", str(out), "--compare-forms"]) == 0
+    printed = capsys.readouterr().out
+    assert "forms fitted to" in printed and "dBIC" in printed and "not compared" not in printed
+    assert printed.count("sevecek2017_eq2") == 3 and "leinhardt_stewart2012" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]  # nothing drawn
+    s = read_summary(path)
+    s["m_lf"][3:] = np.nan
+    write_summary(path, [{k: s[k][i].item() for k in COLUMNS} for i in range(s["name"].size)])
+    assert main(["sweep", "-o", str(out), "--compare-forms"]) == 0
+    printed = capsys.readouterr().out
+    assert "not compared: " in printed and "m_lf has 3 usable run(s)" in printed and "linear_logx_v" in printed
+    assert main(["sweep", "-o", str(tmp_path / "none"), "--compare-forms"]) == 2
+    assert "not a sweep directory" in capsys.readouterr().err

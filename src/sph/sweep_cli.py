@@ -25,6 +25,10 @@ impact angle (the SFDs per projectile size, ``fits.derive.plot_grid_sfds``). ``-
 FOLDER`` overplots the paper's digitised Fig. 4 points (FOLDER/sevecek2017_Fig4_*.dat) and the
 Durda et al. (2007) SFDs (FOLDER/durda2007_sfd/*.sfd) where the folder holds them;
 ``--plot-only`` redraws the figures of an existing sweep in DIR without running anything.
+``--compare-forms`` prints, for the finished runs in DIR, the paper's forms (Eqs. 21, 23, 24)
+next to alternative forms with free coefficients: RMS, AIC, BIC and their differences to the
+paper's (``fits.derive.compare_forms``); it runs and draws nothing (add ``--plot-only`` to
+redraw the figures too).
 """
 from __future__ import annotations
 
@@ -44,6 +48,8 @@ def register(subparsers) -> None:
     p.add_argument("--paper-grid", action="store_true", help="the paper's 125 scenes")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--plot-only", action="store_true", help="only redraw the figures of the sweep in DIR")
+    p.add_argument("--compare-forms", action="store_true",
+                   help="print the paper's and alternative forms fitted to the finished runs in DIR (runs nothing)")
     p.add_argument("--reference-data", metavar="FOLDER",
                    help="folder with sevecek2017_Fig4_*.dat and durda2007_sfd/ to overplot")
     p.set_defaults(func=run)
@@ -89,11 +95,39 @@ def plot(directory, reference=None) -> list:
     return paths
 
 
+def compare(directory) -> list:
+    """Print the comparison of the paper's and the alternative forms on the finished runs of the
+    sweep in DIR (``fits.derive.compare_forms``); a quantity with too few runs gets a line saying
+    so. Returns the fits."""
+    from pathlib import Path
+
+    from fits.derive import compare_forms, format_comparison
+
+    summary = Path(directory) / "summary.csv"
+    if not summary.is_file():
+        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    fits, skipped = [], []
+    for quantity in ("m_lr", "m_lf", "q"):
+        try:
+            fits += compare_forms(summary, quantities=(quantity,))
+        except ValueError as exc:
+            skipped.append(f"not compared: {exc}")
+    if fits:
+        print(f"forms fitted to {summary} (fits.derive.compare_forms):")
+        print(format_comparison(fits))
+    for line in dict.fromkeys(skipped):  # a summary with too few runs says so once
+        print(line)
+    return fits
+
+
 def run(args) -> int:
     from sph.sweep import SweepGrid, sweep
 
-    if args.plot_only:
-        plot(args.out, args.reference_data)
+    if args.plot_only or args.compare_forms:
+        if args.compare_forms:
+            compare(args.out)
+        if args.plot_only:
+            plot(args.out, args.reference_data)
         return 0
     if args.grid is None and not args.paper_grid:
         raise ValueError("give a grid file or --paper-grid")
