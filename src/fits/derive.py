@@ -200,9 +200,10 @@ def _sfd_k(t, q1, q2):
 #:
 #: M_lr (fraction of M_tot, fitted in log10):
 #:
-#: * ``linear_break``: the linear law M_lr = 1 - x/2 that Benz & Asphaug (1999, Icarus 142, 5)
-#:   found around Q*_D and Morbidelli et al. (2009, Icarus 204, 558) use below x = 1 (they go on
-#:   linearly with slope -0.35 above, :class:`fits.relations.Morbidelli2009`), here continued above
+#: * ``linear_break``: the linear law M_lr = 1 - x/2, the straight line from M_lr = 1 at x = 0
+#:   through M_lr = 1/2 at Q*_D (the definition of Q*_D of Benz & Asphaug 1999, Icarus 142, 5),
+#:   which Morbidelli et al. (2009, Icarus 204, 558) use below x = 1 (they go on linearly with
+#:   slope -0.35 above, :class:`fits.relations.Morbidelli2009`), here continued above
 #:   a free break x_b by a power law of free slope s, continuous at x_b:
 #:   (1 - x_b/2) (x/x_b)^-s. Speed-independent, as these laws are. 2 parameters.
 #: * ``leinhardt_stewart2012``: the universal law of Leinhardt & Stewart (2012, ApJ 745, 79),
@@ -218,7 +219,7 @@ def _sfd_k(t, q1, q2):
 #:
 #: * ``power_law_v``: log10 M_lf = a + b log10 x + c (v - 5): the power law in x of Morbidelli
 #:   et al. (2009) and Vernazza et al. (2018, A&A 618, A154) below their turnover (8e-3 x and
-#:   8e-3 x^1.4), with a speed term, since the paper's Fig. 4 shows M_lf falling with v. 3 parameters.
+#:   8e-3 x^1.4), with a speed term, since Eq. (24) falls with v. 3 parameters.
 #: * ``broken_power_law_v``: log10 M_lf = a + c (v - 5) + K(log10 x - log10 x_0), K the smooth
 #:   two-slope function of Eq. (17) (``fits.sfd.two_slope_K``) with slopes q1 above and q2 below
 #:   the break x_0, and k = 10 fixed as the paper fixes it for Eq. (17): M_lf rises with x in
@@ -226,8 +227,8 @@ def _sfd_k(t, q1, q2):
 #:
 #: q (linear):
 #:
-#: * ``linear_logx_v``: q = a + b log10 x + c (v - 5), the simplest form with both of the trends
-#:   of Fig. 4 (q flattens with x and with v). 3 parameters.
+#: * ``linear_logx_v``: q = a + b log10 x + c (v - 5), the simplest form with the trends of
+#:   Fig. 4: q flattens with x, and its level depends on v. 3 parameters.
 ALTERNATIVE_FORMS = (
     Form("linear_break", "m_lr", ("x_b", "s"), ((1.0, 1.5), (0.3, 1.0), (1.8, 2.0)),
          lambda x, v, x_b, s: _linear_then_power(x, x_b, (1 - 0.5 * x_b) * x_b ** s, -s),
@@ -310,8 +311,10 @@ def compare_forms(summary, quantities=("m_lr", "m_lf", "q"), forms=ALTERNATIVE_F
     all are scored alike: the RMS residual and AIC = -2 ln L + 2k, BIC = -2 ln L + k ln n of the
     Gaussian likelihood with the fitted variance (k = coefficients + 1). A BIC lower by more than
     about 10 is strong evidence for a form (Kass & Raftery 1995). Returns one :class:`FormFit` per
-    (quantity, form), the paper's form first. A quantity with fewer usable runs than a form has
-    coefficients + 1 (for the variance) is a ValueError naming it.
+    (quantity, form), the paper's form first. A quantity with fewer usable runs than its largest
+    form's coefficients + 2 (the variance, and one degree of freedom left) is a one-line
+    ValueError naming it. The forms, and why these:
+    :data:`ALTERNATIVE_FORMS`.
     """
     label, _, _, x, v, data = _finished_runs(summary)
     models = {col: (model, log) for model, col, log in _QUANTITIES}
