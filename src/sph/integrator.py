@@ -295,7 +295,6 @@ class Solver:
         self.numerics = numerics if numerics is not None else Numerics()
         self.accelerations = list(accelerations)
         self.mat = material.as_array()
-        self._yield_criterion = eq.YIELD_CRITERIA[self.physics.yield_criterion]
         n = state.n
         if n < 1:
             raise ValueError("state must hold at least one particle")
@@ -379,6 +378,11 @@ class Solver:
                     neighbour_h0=self._nb_h0)
         data["history"] = self.history
         return data
+
+    @property
+    def _yield_criterion(self) -> int:
+        """The numba code of ``physics.yield_criterion`` (sph.equations.YIELD_CRITERIA)."""
+        return eq.YIELD_CRITERIA[self.physics.yield_criterion]
 
     @classmethod
     def restore(cls, data: dict, material: Material, physics: Physics, numerics: Numerics,
