@@ -297,9 +297,8 @@ def cmd_groups(args):
     separations, for each state in --states."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
 
-    from sph.diagnostics import touching_pairs
+    from sph.diagnostics import median_relative_speed, touching_pairs
     from sph.snapshots import read_snapshot
 
     seps = ((400, 700), (700, 1000), (1000, 1500), (1500, 2500), (2500, 4000))
@@ -316,18 +315,8 @@ def cmd_groups(args):
                                           directed=False)
             g = np.sort(np.bincount(lab, weights=st.m))[::-1] / mt
             groups.append(f"{g[0]:.3f}/{g[1]:.4f}")
-        x, v = st.x[st.body == 0], st.v[st.body == 0]
-        sel = np.random.default_rng(0).choice(len(x), min(len(x), 1500), replace=False)
-        tree = cKDTree(x)
-        med = []
-        for lo, hi in seps:
-            d = []
-            for a in sel:
-                js = np.asarray(tree.query_ball_point(x[a], hi), dtype=np.int64)
-                js = js[np.linalg.norm(x[js] - x[a], axis=1) >= lo]
-                d.append(np.linalg.norm(v[js] - v[a], axis=1))
-            med.append(f"{np.median(np.concatenate(d)):.2f}")
-        print(f"{path}: " + " ".join(groups) + " | " + " ".join(med))
+        med = median_relative_speed(st.x[st.body == 0], st.v[st.body == 0], seps, n_sample=1500)
+        print(f"{path}: " + " ".join(groups) + " | " + " ".join(f"{z:.2f}" for z in med))
 
 
 def cmd_states(args):

@@ -129,17 +129,14 @@ SEPARATION_BINS = ((150.0, 250.0), (250.0, 400.0), (400.0, 630.0), (630.0, 1000.
                    (1000.0, 1600.0), (1600.0, 2500.0))
 
 
-def binding_ratio(x, v, rho: float = 2700.0, bins=SEPARATION_BINS, n_sample: int = 1000,
-                  min_pairs: int = 100, seed: int = 0, G: float = G_SI) -> np.ndarray:
-    """Median |v_i - v_j| of pairs with separations in each bin [lo, hi) [m], over the escape
-    speed of a sphere of diameter r = sqrt(lo hi) and density ``rho``, v_b(r) = r sqrt(2 pi G
-    rho / 3). A region of size r whose ratio is below about 1 can stay bound.
+def median_relative_speed(x, v, bins, n_sample: int = 1000, min_pairs: int = 1,
+                          seed: int = 0) -> np.ndarray:
+    """Median |v_i - v_j| [m/s] of the pairs whose separation lies in each bin [lo, hi) [m].
 
     Pairs from ``n_sample`` particles drawn with ``seed`` to all others; NaN in a bin with fewer
     than ``min_pairs`` pairs. ``x``, ``v``: (N, 3) positions [m] and velocities [m/s].
     """
     x, v = np.asarray(x, float), np.asarray(v, float)
-    k = math.sqrt(2.0 * math.pi * G * rho / 3.0)
     sel = np.random.default_rng(seed).choice(len(x), min(len(x), n_sample), replace=False)
     tree = cKDTree(x)
     r_max = max(hi for _, hi in bins)
@@ -152,9 +149,21 @@ def binding_ratio(x, v, rho: float = 2700.0, bins=SEPARATION_BINS, n_sample: int
     out = np.full(len(bins), np.nan)
     for b, (lo, hi) in enumerate(bins):
         keep = (r >= lo) & (r < hi)
-        if keep.sum() >= min_pairs:
-            out[b] = np.median(dv[keep]) / (k * math.sqrt(lo * hi))
+        if keep.sum() >= max(min_pairs, 1):
+            out[b] = np.median(dv[keep])
     return out
+
+
+def binding_ratio(x, v, rho: float = 2700.0, bins=SEPARATION_BINS, n_sample: int = 1000,
+                  min_pairs: int = 100, seed: int = 0, G: float = G_SI) -> np.ndarray:
+    """:func:`median_relative_speed` in each separation bin [lo, hi) [m] over the escape speed
+    of a sphere of diameter r = sqrt(lo hi) and density ``rho``, v_b(r) = r sqrt(2 pi G rho / 3).
+    A region of size r whose ratio is below about 1 can stay bound. NaN in a bin with fewer
+    than ``min_pairs`` pairs.
+    """
+    k = math.sqrt(2.0 * math.pi * G * rho / 3.0)
+    med = median_relative_speed(x, v, bins, n_sample=n_sample, min_pairs=min_pairs, seed=seed)
+    return med / np.array([k * math.sqrt(lo * hi) for lo, hi in bins])
 
 
 def pairing(state, threshold: float = 0.5) -> dict:

@@ -64,7 +64,6 @@ EOS_IDEAL_GAS = 1
 #: Yield criteria of :func:`apply_yield` and :func:`shear_active` (``Physics.yield_criterion``).
 YIELD_VON_MISES = 0
 YIELD_DRUCKER_PRAGER = 1
-YIELD_CRITERIA = {"von_mises": YIELD_VON_MISES, "drucker_prager": YIELD_DRUCKER_PRAGER}
 
 #: Smallest determinant of the kernel moment matrix for which the strain-rate
 #: correction is applied (1 for a full neighbourhood; below, C = 1 is used).
@@ -121,6 +120,15 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, damage_yield, 
             csig[i] = c
 
 
+@njit(cache=True)
+def _drucker_prager_limit(p, cbrt_D, u, mat, soften):
+    """Y(P, D) of sph.rheology.drucker_prager_yield with the material's constants, softened
+    towards melt by sph.rheology.yield_stress if ``soften``."""
+    d = cbrt_D * cbrt_D * cbrt_D
+    y = drucker_prager_yield(p, d, mat[COHESION], mat[Y0], mat[MU_I], mat[MU_D])
+    return yield_stress(y, u, mat[U_MELT], soften)
+
+
 @njit(parallel=True, cache=True)
 def apply_yield(S, rho, u, cbrt_D, mat, soften, radial_return, damage_yield, criterion):
     """Plastic return S <- f S of every particle.
@@ -138,8 +146,7 @@ def apply_yield(S, rho, u, cbrt_D, mat, soften, radial_return, damage_yield, cri
         c = cbrt_D[i]
         if criterion == YIELD_DRUCKER_PRAGER:
             p, _ = tillotson(rho[i], u[i], mat)
-            Yi = yield_stress(drucker_prager_yield(p, c * c * c, mat[COHESION], Y, mat[MU_I],
-                                                   mat[MU_D]), u[i], um, soften)
+            Yi = _drucker_prager_limit(p, c, u[i], mat, soften)
             f = drucker_prager_factor(S[i, 0], S[i, 1], S[i, 2], S[i, 3], S[i, 4], S[i, 5], Yi)
         else:
             Yi = Y
@@ -162,10 +169,7 @@ def shear_active(cbrt_D, u, P, mat, soften, criterion, active):
     um = mat[U_MELT]
     for i in prange(cbrt_D.shape[0]):
         if criterion == YIELD_DRUCKER_PRAGER:
-            c = cbrt_D[i]
-            Yi = yield_stress(drucker_prager_yield(P[i], c * c * c, mat[COHESION], mat[Y0],
-                                                   mat[MU_I], mat[MU_D]), u[i], um, soften)
-            ok = Yi > 0.0
+            ok = _drucker_prager_limit(P[i], cbrt_D[i], u[i], mat, soften) > 0.0
         else:
             ok = cbrt_D[i] < 1.0
             if soften and u[i] >= um:

@@ -381,8 +381,10 @@ class Solver:
 
     @property
     def _yield_criterion(self) -> int:
-        """The numba code of ``physics.yield_criterion`` (sph.equations.YIELD_CRITERIA)."""
-        return eq.YIELD_CRITERIA[self.physics.yield_criterion]
+        """The numba code of ``physics.yield_criterion`` (sph.equations.YIELD_*)."""
+        if self.physics.yield_criterion == "drucker_prager":
+            return eq.YIELD_DRUCKER_PRAGER
+        return eq.YIELD_VON_MISES
 
     @classmethod
     def restore(cls, data: dict, material: Material, physics: Physics, numerics: Numerics,
