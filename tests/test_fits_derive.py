@@ -263,3 +263,33 @@ def test_sweep_compare_forms_command(tmp_path, capsys):
     assert "not compared: " in printed and "m_lf has 3 usable run(s)" in printed and "linear_logx_v" in printed
     assert main(["sweep", "-o", str(tmp_path / "none"), "--compare-forms"]) == 2
     assert "not a sweep directory" in capsys.readouterr().err
+
+
+def test_sweep_report_command(tmp_path, capsys):
+    """``breakups sweep -o DIR --report`` prints every run and the refitted coefficients next to
+    the paper's; on runs made from the paper's relation, they fall inside its stated ranges."""
+    from breakups.cli import main
+    from fits.relations import SEVECEK2017_RANGES
+
+    out = tmp_path / "sweep"
+    out.mkdir()
+    synthetic_summary(out / "summary.csv", Sevecek2017Coefficients(), 0.02)
+    assert main(["sweep", "-o", str(out), "--report"]) == 0
+    printed = capsys.readouterr().out
+    rows = [line for line in printed.splitlines() if line.startswith(("| d", "| broken"))]
+    assert len(rows) == 125 + 1 and "| failed |" in rows[-1]  # the 125 runs and the failed one
+    coefficients = {line.split(" | ")[0][2:]: line for line in printed.splitlines()
+                    if line.split(" | ")[0][2:] in SEVECEK2017_RANGES}
+    assert sorted(coefficients) == sorted(SEVECEK2017_RANGES)
+    assert all(line.endswith("| yes |") for line in coefficients.values()), coefficients
+    assert coefficients["q_v"].endswith("| 125 | yes |")  # M_lr: only the runs with a largest remnant
+    assert sorted(p.name for p in out.iterdir()) == ["summary.csv"]  # nothing drawn
+
+
+def test_coefficient_table_marks_what_was_not_fitted():
+    from fits.derive import coefficient_table
+
+    x, v = np.logspace(-2, 1, 10), np.full(10, 5e3)
+    table = coefficient_table(refit_sevecek2017(x, v, slope=Sevecek2017().slope(x, v) - 0.5))
+    lines = {line.split(" | ")[0][2:]: line for line in table.splitlines()[2:]}
+    assert "paper's (not fitted)" in lines["lr_a"] and "| 10 |" in lines["q_v"]

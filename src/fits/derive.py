@@ -152,6 +152,47 @@ def derive_from_summary(path, **policies) -> DerivedRelation:
     return refit_sevecek2017(x, v, **fitted, start=first.relation.coefficients, sigma=sigma, **policies)
 
 
+def coefficient_table(derived: DerivedRelation) -> str:
+    """The refitted coefficients of Eqs. (21), (23), (24) next to the paper's, as a Markdown table:
+    coefficient, the paper's value and stated range (:data:`~fits.relations.SEVECEK2017_RANGES`),
+    ours with its 1-sigma error and the number of runs it was fitted to ("paper's" where a
+    quantity was not fitted), and whether ours lies inside the paper's range."""
+    from fits.relations import SEVECEK2017_RANGES
+
+    paper, ours = Sevecek2017Coefficients(), derived.relation.coefficients
+    fitted_by = {"q_": "slope", "lr": "largest_remnant", "lf": "largest_fragment"}
+    lines = ["| coefficient | paper (range) | ours (1 sigma) | runs | inside the paper's range |",
+             "|---|---|---|---|---|"]
+    for name, (lo, hi) in SEVECEK2017_RANGES.items():
+        model = fitted_by[name[:2]]
+        head = f"| {name} | {getattr(paper, name):g} ({lo:g} to {hi:g}) |"
+        if name not in derived.errors:
+            lines.append(f"{head} paper's (not fitted) | 0 | |")
+            continue
+        value, err = getattr(ours, name), derived.errors[name]
+        inside = "yes" if lo <= value <= hi else "no"
+        lines.append(f"{head} {value:.4g} +- {err:.2g} | {derived.n_points[model]} | {inside} |")
+    return "\n".join(lines)
+
+
+def runs_table(summary) -> str:
+    """The runs of a sweep (a summary.csv path, or read_summary's {column: array}) as a Markdown
+    table in the paper's units: d [km], v_imp [km/s], phi [deg], Q/Q*_D, Q_eff/Q*_D, M_lr/M_pb,
+    M_lf/M_pb, q, fragments, status and wall time [s]."""
+    from breakups.summary import read_summary
+
+    s = summary if isinstance(summary, Mapping) else read_summary(summary)
+    lines = ["| run | d [km] | v_imp [km/s] | phi [deg] | Q/Q*_D | Q_eff/Q*_D | M_lr/M_pb | M_lf/M_pb | q | "
+             "fragments | status | wall [s] |", "|---|" + "---|" * 11]
+    for i in range(s["name"].size):
+        q = "n/a" if not np.isfinite(s["q"][i]) else f"{s['q'][i]:.2f}"
+        lines.append(f"| {s['name'][i]} | {s['d_proj'][i] / 1e3:.3f} | {s['v_imp'][i] / 1e3:g} | {s['phi'][i]:g} | "
+                     f"{s['q_ratio'][i]:.3g} | {s['q_eff_ratio'][i]:.3g} | {s['m_lr'][i]:.4f} | "
+                     f"{s['m_lf'][i]:.2e} | {q} | {s['n_fragments'][i]} | {s['status'][i]} | "
+                     f"{s['wall_s'][i]:.0f} |")
+    return "\n".join(lines)
+
+
 def _scatter_over_angles(r, groups):
     """Per run: the standard deviation of the residuals ``r`` within its group (runs differing only
     in phi); groups with fewer than 2 finite residuals get the pooled value. None if all are 0."""

@@ -28,7 +28,8 @@ Durda et al. (2007) SFDs (FOLDER/durda2007_sfd/*.sfd) where the folder holds the
 ``--compare-forms`` prints, for the finished runs in DIR, the paper's forms (Eqs. 21, 23, 24)
 next to alternative forms with free coefficients: RMS, AIC, BIC and their differences to the
 paper's (``fits.derive.compare_forms``); it runs and draws nothing (add ``--plot-only`` to
-redraw the figures too).
+redraw the figures too). ``--report`` prints the table of runs in DIR and the coefficients
+refitted to them next to the paper's, as Markdown for the docs; it runs and draws nothing.
 """
 from __future__ import annotations
 
@@ -50,6 +51,8 @@ def register(subparsers) -> None:
     p.add_argument("--plot-only", action="store_true", help="only redraw the figures of the sweep in DIR")
     p.add_argument("--compare-forms", action="store_true",
                    help="print the paper's and alternative forms fitted to the finished runs in DIR (runs nothing)")
+    p.add_argument("--report", action="store_true",
+                   help="print the runs in DIR and the coefficients refitted to them as Markdown (runs nothing)")
     p.add_argument("--reference-data", metavar="FOLDER",
                    help="folder with sevecek2017_Fig4_*.dat and durda2007_sfd/ to overplot")
     p.set_defaults(func=run)
@@ -120,10 +123,39 @@ def compare(directory) -> list:
     return fits
 
 
+def report(directory) -> str:
+    """Print the runs of the sweep in DIR and, with 4 or more finished, the coefficients of Eqs.
+    (21), (23), (24) refitted to them next to the paper's (``fits.derive.runs_table``,
+    ``coefficient_table``), as Markdown. Returns the text."""
+    import warnings
+    from pathlib import Path
+
+    from fits.derive import coefficient_table, derive_from_summary, runs_table
+
+    summary = Path(directory) / "summary.csv"
+    if not summary.is_file():
+        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    parts = [f"Runs of {summary}:", "", runs_table(summary), ""]
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # curve_fit's covariance warning: the errors then read inf
+            derived = derive_from_summary(summary)
+    except ValueError as exc:
+        parts.append(f"not refitted: {exc}")
+    else:
+        parts += ["Coefficients refitted to the finished runs (fits.derive.derive_from_summary):", "",
+                  coefficient_table(derived)]
+    text = "\n".join(parts)
+    print(text)
+    return text
+
+
 def run(args) -> int:
     from sph.sweep import SweepGrid, sweep
 
-    if args.plot_only or args.compare_forms:
+    if args.plot_only or args.compare_forms or args.report:
+        if args.report:
+            report(args.out)
         if args.compare_forms:
             compare(args.out)
         if args.plot_only:
