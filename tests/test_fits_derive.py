@@ -293,3 +293,31 @@ def test_coefficient_table_marks_what_was_not_fitted():
     table = coefficient_table(refit_sevecek2017(x, v, slope=Sevecek2017().slope(x, v) - 0.5))
     lines = {line.split(" | ")[0][2:]: line for line in table.splitlines()[2:]}
     assert "paper's (not fitted)" in lines["lr_a"] and "| 10 |" in lines["q_v"]
+
+
+def test_unresolved_largest_fragments_are_left_out_of_eq24(tmp_path):
+    """A sweep's grid.toml gives its resolution: runs whose largest fragment has fewer than 8
+    target particles (M_lf/M_pb < 8 / n_target) are left out of the M_lf fit, so that they do
+    not pull Eq. (24) onto the one-particle floor; lf_floor=None keeps them."""
+    from fits.derive import derive_from_summary, resolution_floor
+    from breakups.summary import COLUMNS, read_summary, write_summary
+
+    truth = Sevecek2017Coefficients()
+    path = synthetic_summary(tmp_path / "summary.csv", truth, 0.02)
+    s = read_summary(path)
+    floor_value = 1e-3
+    low = s["m_lf"] < floor_value
+    assert 10 < np.count_nonzero(low) < 100
+    s["m_lf"][low] = 1e-4  # what an N = 1e4 run gives: one particle
+    write_summary(path, [{k: s[k][i].item() for k in COLUMNS} for i in range(s["name"].size)])
+    assert resolution_floor(path) is None  # no grid.toml yet
+    polluted = derive_from_summary(path)
+    (tmp_path / "grid.toml").write_text("[grid]\nd_pb = 10\n[run]\nn_target = 8000\n")
+    assert resolution_floor(path) == pytest.approx(floor_value)
+    clean = derive_from_summary(path)
+    assert clean.n_points["largest_fragment"] == polluted.n_points["largest_fragment"] - np.count_nonzero(low)
+    for name in ("lf_a", "lf_b", "lf_c"):
+        assert getattr(clean.relation.coefficients, name) == pytest.approx(getattr(truth, name), rel=0.25), name
+    assert any(abs(getattr(polluted.relation.coefficients, n) / getattr(truth, n) - 1) > 0.25
+               for n in ("lf_a", "lf_b", "lf_c"))  # the floor pulls the unfloored fit off
+    assert derive_from_summary(path, lf_floor=None).relation.coefficients == polluted.relation.coefficients

@@ -95,21 +95,45 @@ def _usable(y, log):
     return np.isfinite(y) & ((y > 0) if log else True)
 
 
-def _finished_runs(summary):
+#: a largest fragment of fewer particles than this is not resolved (the catalog's SFD fit window)
+LF_MIN_PARTICLES = 8
+
+
+def resolution_floor(summary, lf_min_particles: int = LF_MIN_PARTICLES) -> float | None:
+    """The smallest resolved M_lf/M_pb of a sweep: ``lf_min_particles`` target particles,
+    lf_min_particles / n_target with n_target from the grid.toml that ``breakups sweep`` writes
+    next to its summary.csv; None where there is none (a table, or a summary without its grid)."""
+    import tomllib
+
+    if isinstance(summary, Mapping):
+        return None
+    grid = Path(summary).with_name("grid.toml")
+    if not grid.is_file():
+        return None
+    n_target = tomllib.loads(grid.read_text()).get("run", {}).get("n_target")
+    return None if n_target is None else lf_min_particles / float(n_target)
+
+
+def _finished_runs(summary, floor="auto"):
     """The finished runs of a sweep summary (a summary.csv path, or read_summary's {column: array}):
     (label, table, done mask, x, v_imp [m/s], {model: values}).
     x = Q_eff/Q*_D; M_lr, M_lf are taken from fractions of M_pb to fractions of
-    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities)."""
+    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). M_lf below ``floor`` (fraction of M_pb;
+    "auto": :func:`resolution_floor`; None: none) is unresolved and left out (NaN)."""
     from breakups.summary import read_summary
 
     label, s = ("summary table", summary) if isinstance(summary, Mapping) else (summary, read_summary(summary))
+    floor = resolution_floor(summary) if isinstance(floor, str) and floor == "auto" else floor
     done = np.asarray(s["status"]) == "done"
     if np.count_nonzero(done) < 4:
         raise ValueError(f"{label}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
     x, v = np.asarray(s["q_eff_ratio"], float)[done], np.asarray(s["v_imp"], float)[done]
     to_tot = 1.0 / (1.0 + (np.asarray(s["d_proj"], float)[done] / np.asarray(s["d_pb"], float)[done]) ** 3)
+    m_lf = np.asarray(s["m_lf"], float)[done]
+    if floor is not None:
+        m_lf = np.where(m_lf >= floor, m_lf, np.nan)
     data = {"largest_remnant": np.asarray(s["m_lr"], float)[done] * to_tot,
-            "largest_fragment": np.asarray(s["m_lf"], float)[done] * to_tot,
+            "largest_fragment": m_lf * to_tot,
             "slope": np.asarray(s["q"], float)[done]}
     return label, s, done, x, v, data
 
@@ -122,17 +146,19 @@ def _fittable(label, data):
     return fitted
 
 
-def derive_from_summary(path, **policies) -> DerivedRelation:
+def derive_from_summary(path, lf_floor="auto", **policies) -> DerivedRelation:
     """Refit Eqs. (21), (23), (24) to the finished runs of a sweep's summary.csv (``breakups sweep``).
 
     x = Q_eff/Q*_D (Eq. 20); M_lr, M_lf are taken from fractions of M_pb to fractions of
-    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). As in the paper, the uncertainties come from
+    M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). Runs whose largest fragment is unresolved,
+    M_lf/M_pb below ``lf_floor`` (default "auto": 8 particles, :func:`resolution_floor`; None keeps
+    all), are left out of Eq. (24): at N = 1e4 a cratering run's M_lf is one particle. As in the paper, the uncertainties come from
     the scatter over impact angles: a first fit gives the residuals, their standard deviation
     among the runs of one (d_proj, v_imp) (different phi) is each run's sigma (groups of one run
     take the pooled value), and the final fit uses these sigmas (absolute). ``policies``: v_policy,
     x_policy of the returned relation.
     """
-    label, s, done, x, v, data = _finished_runs(path)
+    label, s, done, x, v, data = _finished_runs(path, lf_floor)
     fitted = _fittable(label, data)
     first = refit_sevecek2017(x, v, **fitted, **policies)
     groups = np.unique(np.column_stack([s["d_proj"][done], v]), axis=0, return_inverse=True)[1].ravel()
@@ -341,12 +367,14 @@ def _fit_form(form, x, v, y):
     return best[1]
 
 
-def compare_forms(summary, quantities=("m_lr", "m_lf", "q"), forms=ALTERNATIVE_FORMS) -> list[FormFit]:
+def compare_forms(summary, quantities=("m_lr", "m_lf", "q"), forms=ALTERNATIVE_FORMS,
+                  lf_floor="auto") -> list[FormFit]:
     """Fit the paper's forms and ``forms`` (:data:`ALTERNATIVE_FORMS`) to the finished runs of a
     sweep summary (a summary.csv path, or read_summary's {column: array}) and score them.
 
     The runs, x = Q_eff/Q*_D, the M_pb -> M_tot conversion and the usable points (finite; > 0 for
-    the masses) are those of :func:`derive_from_summary`; the paper's forms are its first,
+    the masses) and the unresolved M_lf left out (``lf_floor``) are those of
+    :func:`derive_from_summary`; the paper's forms are its first,
     unweighted fit (:func:`refit_sevecek2017` of every quantity with 4 usable points). Every form
     is fitted unweighted, by least squares in log10 for m_lr and m_lf and linearly for q, so that
     all are scored alike: the RMS residual and AIC = -2 ln L + 2k, BIC = -2 ln L + k ln n of the
@@ -357,7 +385,7 @@ def compare_forms(summary, quantities=("m_lr", "m_lf", "q"), forms=ALTERNATIVE_F
     ValueError naming it. The forms, and why these:
     :data:`ALTERNATIVE_FORMS`.
     """
-    label, _, _, x, v, data = _finished_runs(summary)
+    label, _, _, x, v, data = _finished_runs(summary, lf_floor)
     models = {col: (model, log) for model, col, log in _QUANTITIES}
     unknown = [q for q in quantities if q not in models]
     if unknown:
@@ -434,7 +462,7 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
     colours = plt.cm.viridis(np.linspace(0, 0.9, max(len(speeds), 1)))
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 8), sharex=True)
     xs = np.logspace(-2, np.log10(20.0), 300)
-    distances = {}
+    distances, floor = {}, resolution_floor(summary)
     for ax, (col, method, label, dat) in zip(axes, _PANELS):
         log_y = col != "q"
         for v, colour in zip(speeds, colours):
@@ -447,6 +475,10 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
             ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
             if np.any(ours):
                 distances[col] = fig4_distance(s["q_eff_ratio"][ours], s[col][ours], px, py, log_y=log_y)
+        if col == "m_lf" and floor is not None:
+            ax.legend(handles=[ax.axhline(floor, color="0.5", ls=":", lw=1,
+                                          label=f"{LF_MIN_PARTICLES} particles: not fitted below")],
+                      fontsize=7, loc="lower right")
         ax.set_xscale("log")
         if log_y:
             ax.set_yscale("log")
