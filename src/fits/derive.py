@@ -33,6 +33,11 @@ class DerivedRelation:
     n_points: dict
 
 
+#: the coefficients of :class:`Sevecek2017Coefficients` that each quantity's equation carries
+COEFFICIENTS = {"largest_remnant": ("lr_a", "lr_b"), "largest_fragment": ("lf_a", "lf_b", "lf_c"),
+                "slope": ("q_v", "q_x")}
+
+
 def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slope=None,
                       start: Sevecek2017Coefficients | None = None, sigma: dict | None = None,
                       **policies) -> DerivedRelation:
@@ -80,9 +85,9 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
         errors.update(zip(names, map(float, np.sqrt(np.diag(pcov)))))
         counts[model] = int(np.count_nonzero(ok))
 
-    fit(largest_remnant, ("lr_a", "lr_b"), "largest_remnant", True)
-    fit(largest_fragment, ("lf_a", "lf_b", "lf_c"), "largest_fragment", True)
-    fit(slope, ("q_v", "q_x"), "slope", False)
+    fit(largest_remnant, COEFFICIENTS["largest_remnant"], "largest_remnant", True)
+    fit(largest_fragment, COEFFICIENTS["largest_fragment"], "largest_fragment", True)
+    fit(slope, COEFFICIENTS["slope"], "slope", False)
     return DerivedRelation(Sevecek2017(k, **policies), errors, counts)
 
 
@@ -123,7 +128,7 @@ def _finished_runs(summary, floor="auto"):
     from breakups.summary import read_summary
 
     label, s = ("summary table", summary) if isinstance(summary, Mapping) else (summary, read_summary(summary))
-    floor = resolution_floor(summary) if isinstance(floor, str) and floor == "auto" else floor
+    floor = resolution_floor(summary) if floor == "auto" else floor
     done = np.asarray(s["status"]) == "done"
     if np.count_nonzero(done) < 4:
         raise ValueError(f"{label}: {np.count_nonzero(done)} finished run(s); need at least 4 to fit a relation")
@@ -151,11 +156,12 @@ def derive_from_summary(path, lf_floor="auto", **policies) -> DerivedRelation:
 
     x = Q_eff/Q*_D (Eq. 20); M_lr, M_lf are taken from fractions of M_pb to fractions of
     M_tot = M_pb (1 + (d/D_pb)^3) (equal densities). Runs whose largest fragment is unresolved,
-    M_lf/M_pb below ``lf_floor`` (default "auto": 8 particles, :func:`resolution_floor`; None keeps
-    all), are left out of Eq. (24): at N = 1e4 a cratering run's M_lf is one particle. As in the paper, the uncertainties come from
-    the scatter over impact angles: a first fit gives the residuals, their standard deviation
-    among the runs of one (d_proj, v_imp) (different phi) is each run's sigma (groups of one run
-    take the pooled value), and the final fit uses these sigmas (absolute). ``policies``: v_policy,
+    M_lf/M_pb below ``lf_floor`` (default "auto": 8 particles, :func:`resolution_floor`; None
+    keeps all), are left out of Eq. (24): at N = 1e4 a cratering run's M_lf is one particle.
+    As in the paper, the uncertainties come from the scatter over impact angles: a first fit
+    gives the residuals, their standard deviation among the runs of one (d_proj, v_imp)
+    (different phi) is each run's sigma (groups of one run take the pooled value), and the
+    final fit uses these sigmas (absolute). ``policies``: v_policy,
     x_policy of the returned relation.
     """
     label, s, done, x, v, data = _finished_runs(path, lf_floor)
@@ -186,11 +192,11 @@ def coefficient_table(derived: DerivedRelation) -> str:
     from fits.relations import SEVECEK2017_RANGES
 
     paper, ours = Sevecek2017Coefficients(), derived.relation.coefficients
-    fitted_by = {"q_": "slope", "lr": "largest_remnant", "lf": "largest_fragment"}
+    fitted_by = {name: model for model, names in COEFFICIENTS.items() for name in names}
     lines = ["| coefficient | paper (range) | ours (1 sigma) | runs | inside the paper's range |",
              "|---|---|---|---|---|"]
     for name, (lo, hi) in SEVECEK2017_RANGES.items():
-        model = fitted_by[name[:2]]
+        model = fitted_by[name]
         head = f"| {name} | {getattr(paper, name):g} ({lo:g} to {hi:g}) |"
         if name not in derived.errors:
             lines.append(f"{head} paper's (not fitted) | 0 | |")

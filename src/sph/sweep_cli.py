@@ -58,6 +58,16 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
+def _summary_path(directory):
+    """DIR/summary.csv of a sweep directory, or a one-line FileNotFoundError naming --out."""
+    from pathlib import Path
+
+    summary = Path(directory) / "summary.csv"
+    if not summary.is_file():
+        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    return summary
+
+
 def plot(directory, reference=None) -> list:
     """Draw DIR/fig4.png and DIR/fig1_phi<angle>.png of a sweep's finished runs; returns the paths."""
     from pathlib import Path
@@ -68,9 +78,7 @@ def plot(directory, reference=None) -> list:
     from fits.derive import plot_grid_sfds, plot_summary
 
     directory = Path(directory)
-    summary = directory / "summary.csv"
-    if not summary.is_file():
-        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    summary = _summary_path(directory)
     s = read_summary(summary)
     done = s["status"] == "done"
     if not done.any():
@@ -102,13 +110,9 @@ def compare(directory) -> list:
     """Print the comparison of the paper's and the alternative forms on the finished runs of the
     sweep in DIR (``fits.derive.compare_forms``); a quantity with too few runs gets a line saying
     so. Returns the fits."""
-    from pathlib import Path
-
     from fits.derive import compare_forms, format_comparison
 
-    summary = Path(directory) / "summary.csv"
-    if not summary.is_file():
-        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    summary = _summary_path(directory)
     fits, skipped = [], []
     for quantity in ("m_lr", "m_lf", "q"):
         try:
@@ -128,17 +132,16 @@ def report(directory) -> str:
     (21), (23), (24) refitted to them next to the paper's (``fits.derive.runs_table``,
     ``coefficient_table``), as Markdown. Returns the text."""
     import warnings
-    from pathlib import Path
+
+    from scipy.optimize import OptimizeWarning
 
     from fits.derive import coefficient_table, derive_from_summary, runs_table
 
-    summary = Path(directory) / "summary.csv"
-    if not summary.is_file():
-        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+    summary = _summary_path(directory)
     parts = [f"Runs of {summary}:", "", runs_table(summary), ""]
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # curve_fit's covariance warning: the errors then read inf
+            warnings.simplefilter("ignore", OptimizeWarning)  # no covariance: the errors then read inf
             derived = derive_from_summary(summary)
     except ValueError as exc:
         parts.append(f"not refitted: {exc}")
