@@ -36,7 +36,7 @@ impact point: impact cap < 60 deg, belt, antipodal cap > 120 deg) the mass that 
 remnant, in other bodies of >= 8 particles and as single spheres, with the zone's speed quantiles
 and its speed dispersion about the zone's mean velocity at the hand-off, and the antipodal cap's
 median relative speed at separations r over the binding speed of a sphere of diameter r
-(``sph.diagnostics.binding_ratio``). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
+(``sph.handoff.diagnostics.binding_ratio``). ``contact``: the contact phase alone, to 1 s after OpenSPH's t = 0 (0.62 s after
 contact), with the target's HCP lattice and the impactor taken from our set-up or OpenSPH's
 t = 0 state (the impactor centred where OpenSPH's is), or an HCP target of spacing A [m] shifted by
 (X, Y, Z) [m] before the sphere is cut, or our target turned by a random rotation. ``--legacy`` uses the rheology of the previous defaults (damage scaling the stress,
@@ -78,7 +78,7 @@ def data(rel: str) -> Path:
 
 
 def config(args, scene=None):
-    from sph.config import FragmentationConfig
+    from sph.fragmentation.config import FragmentationConfig
 
     doc = {"scene": scene or {"d_proj": 1e3, "v_imp": 5e3, "phi": 45.0, "n_target": 10_000}}
     if args.legacy:
@@ -92,7 +92,7 @@ def config(args, scene=None):
 
 
 def describe(label, state):
-    from sph.diagnostics import energy_partition, neighbour_binding
+    from sph.handoff.diagnostics import energy_partition, neighbour_binding
 
     e = energy_partition(state, 5e3)
     b = neighbour_binding(state)
@@ -106,9 +106,9 @@ HEADER = (f"{'state':24s} {'target KE':>9s} {'impactor KE':>11s} {'target U':>8s
 
 
 def run_from(args, start_file, t_end, out=None):
-    from sph.fragmentation import _flaws_for
-    from sph.integrator import Solver
-    from sph.snapshots import read_snapshot, write_snapshot
+    from sph.fragmentation.runner import _flaws_for
+    from sph.fragmentation.integrator import Solver
+    from sph.fragmentation.snapshots import read_snapshot, write_snapshot
 
     _, cfg = config(args)
     start = read_snapshot(data(start_file), groups=False).state
@@ -130,7 +130,7 @@ def run_from(args, start_file, t_end, out=None):
 
 
 def cmd_window(args):
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     if args.states and len(args.states) != 2:
         sys.exit("bench_fragments window: --states takes two snapshots, START END")
@@ -172,8 +172,8 @@ def cmd_chain(args):
 
 def own_chain(args, seed, out):
     """Our SPH of the benchmark scene from our own set-up (seed ``seed``), then the chain."""
-    from sph.fragmentation import FragmentationRun
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.runner import FragmentationRun
+    from sph.fragmentation.snapshots import read_snapshot
 
     _, cfg = config(args, {"d_proj": 1e3, "v_imp": 5e3, "phi": 45.0, "n_target": args.n})
     cfg = cfg.replace(output_times=(8.0,), seed=seed)
@@ -199,7 +199,7 @@ def cmd_compare(args):
     """OpenSPH's hand-off state and ours (one run per seed), through the same hand-off and
     N-body code; the issue's agreement test: M_lr within 0.05, M_lf within a factor of 1.5,
     q within 0.4 of the reference's catalog."""
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     out = Path(args.out)
     ref = read_snapshot(data(REF.format("10.4")), groups=False).state
@@ -223,7 +223,7 @@ def cmd_collisions(args):
     """The N-body phase's contact rule and collision model on one hand-off state."""
     from sph.handoff import HandoffSettings
     from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     files = args.states or [REF.format("10.4"), REF.format("8.0")]
     if len(files) != 2:
@@ -248,11 +248,11 @@ def cmd_collisions(args):
 def cmd_contact(args):
     import math
 
-    from sph.fragmentation import _flaws_for, prepare
-    from sph.initial import hcp_lattice, lattice_rotations, smoothing_length
-    from sph.integrator import Solver
-    from sph.snapshots import read_snapshot
-    from sph.state import ParticleState
+    from sph.fragmentation.runner import _flaws_for, prepare
+    from sph.fragmentation.initial import hcp_lattice, lattice_rotations, smoothing_length
+    from sph.fragmentation.integrator import Solver
+    from sph.fragmentation.snapshots import read_snapshot
+    from sph.fragmentation.state import ParticleState
 
     doc, cfg = config(args)
     cfg = cfg.replace(scene=cfg.scene.__class__(**{**doc["scene"], "lattice": "aligned"}))
@@ -298,8 +298,8 @@ def cmd_groups(args):
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from sph.diagnostics import median_relative_speed, touching_pairs
-    from sph.snapshots import read_snapshot
+    from sph.handoff.diagnostics import median_relative_speed, touching_pairs
+    from sph.fragmentation.snapshots import read_snapshot
 
     seps = ((400, 700), (700, 1000), (1000, 1500), (1500, 2500), (2500, 4000))
     print("state: largest groups (fractions of the target) at f = 1, 2, 4, 8 | median |dv| [m/s] at "
@@ -323,8 +323,8 @@ def cmd_states(args):
     """Per snapshot: time, the target's damage (mean, fully damaged, intact fractions), the
     energy partition, the slow mass, and where the target's kinetic energy sits (the share of the
     fastest 1 % of its mass; speed quantiles about its centre of mass)."""
-    from sph.diagnostics import energy_partition
-    from sph.snapshots import read_snapshot
+    from sph.handoff.diagnostics import energy_partition
+    from sph.fragmentation.snapshots import read_snapshot
 
     print(f"{'state':44s} {'t':>6s} {'mean D':>6s} {'D=1':>5s} {'D<.01':>5s} {'tgt KE':>6s} "
           f"{'imp KE':>6s} {'slow':>5s} {'v_r med':>7s} {'KE top1%':>8s} {'speed 50/70/90 % [m/s]':>22s}")
@@ -353,9 +353,9 @@ def cmd_coarse(args):
     """Merge the particles of each cubic cell of --cell metres and body into one (mass, momentum,
     volume, mass-weighted u, p, c_s and damage kept) and write the coarser state to --out-state:
     the hand-off and reaccumulation of a fine state at a coarser granularity."""
-    from sph.initial import smoothing_length
-    from sph.snapshots import read_snapshot, write_snapshot
-    from sph.state import ParticleState
+    from sph.fragmentation.initial import smoothing_length
+    from sph.fragmentation.snapshots import read_snapshot, write_snapshot
+    from sph.fragmentation.state import ParticleState
 
     st = read_snapshot(args.states[0], groups=False).state
     key = np.floor((st.x - st.x.min(0)) / args.cell).astype(np.int64)
@@ -379,9 +379,9 @@ def cmd_coarse(args):
 
 def _origins_of_run(run):
     """(x0, hand-off state, catalog path) of a ``breakups impact`` directory."""
-    from sph.fragmentation import prepare
+    from sph.fragmentation.runner import prepare
     from sph.pipeline import ImpactConfig
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     run = Path(run)
     x0 = prepare(ImpactConfig.from_toml(run / "config.toml").fragmentation)[0].x
@@ -393,8 +393,8 @@ def cmd_origins(args):
     (the module docstring lists the zones)."""
     import h5py
 
-    from sph.diagnostics import SEPARATION_BINS, binding_ratio
-    from sph.snapshots import read_snapshot
+    from sph.handoff.diagnostics import SEPARATION_BINS, binding_ratio
+    from sph.fragmentation.snapshots import read_snapshot
 
     if len(args.states) % 3:
         sys.exit("bench_fragments origins: --states takes triples T0 HANDOFF CATALOG")

@@ -18,7 +18,7 @@ outcome near the edge belongs to the numerics and how much to the initial draw.
 
 Scenes are synthetic post-impact states of the velocity-field model of :mod:`sph.synthetic`
 (cratering, catastrophic, supercatastrophic; D_pb = 10 km), not SPH output, except for
-``real``, which hands off a state written by ``breakups sph`` / :func:`sph.fragmentation.run`
+``real``, which hands off a state written by ``breakups sph`` / :func:`sph.fragmentation.runner.run`
 and runs hand-off, reaccumulation and catalog through :func:`sph.pipeline.run_impact`, one
 run directory per preset and seed under ``--workdir`` (a killed run resumes from its
 checkpoint). Results are also written as JSON (``--out``, default
@@ -38,9 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sph.catalog import _final_owner, build_catalog
+from sph.catalog.fragments import _final_owner, build_catalog
 from sph.handoff import Bodies, HandoffWarning, handoff, merge_contacts
-from sph.nbody import Reaccumulation, ReaccumulationSettings
+from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 from sph.pipeline import fast_reaccumulation
 from sph.synthetic import hcp_sphere, synthetic_breakup
 
@@ -368,9 +368,9 @@ def bench_real(args, done):
     """Hand-off, reaccumulation and catalog of a real SPH state, fast preset against the paper's."""
     import tomllib
 
-    from sph.config import FragmentationConfig
+    from sph.fragmentation.config import FragmentationConfig
     from sph.pipeline import ImpactConfig, paper_reaccumulation, run_impact
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     if not args.state:
         raise SystemExit("real: --state (an SPH snapshot at t_handoff) is required")

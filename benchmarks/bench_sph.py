@@ -26,7 +26,7 @@ loosen: the same impact to t_end at the default and at loosened step criteria (l
   derivative factor and floors): steps, energy error, damage pattern.
 threads: per-step wall time of the conservation test's two-sphere collision (D = 1 km,
   d = 0.5 km, 1 km/s, 30 deg; N target particles) with 1 and 2 numba threads, alternating in
-  one process (the SERIAL_BELOW fallback switched off): what sph.integrator.SERIAL_BELOW rests on.
+  one process (the SERIAL_BELOW fallback switched off): what sph.fragmentation.integrator.SERIAL_BELOW rests on.
 Timings on a shared machine are contended: the best of --repeat is printed.
 """
 from __future__ import annotations
@@ -39,9 +39,9 @@ import time
 import numba
 import numpy as np
 
-from sph.config import FragmentationConfig, Numerics, Scene
-from sph.fragmentation import FragmentationRun, prepare
-from sph.integrator import CRITERION_NAMES, Solver
+from sph.fragmentation.config import FragmentationConfig, Numerics, Scene
+from sph.fragmentation.runner import FragmentationRun, prepare
+from sph.fragmentation.integrator import CRITERION_NAMES, Solver
 
 
 def impact_solver(n, numerics=None, warm_steps=20):
@@ -222,7 +222,7 @@ def cmd_loosen(args):
 
 
 def cmd_threads(args):
-    import sph.integrator as integrator
+    import sph.fragmentation.integrator as integrator
 
     integrator.SERIAL_BELOW = 0
     print(f"{'N':>6s} {'1 thread min / median [ms]':>28s} {'2 threads min / median [ms]':>28s}")

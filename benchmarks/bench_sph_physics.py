@@ -4,11 +4,11 @@
 
 Prints, for each kernel, the cost (best of --repeat) and the error against an
 independent answer:
-- Tillotson EOS (sph.eos.compute_pressure) on N particles spread over all branches, at
+- Tillotson EOS (sph.fragmentation.eos.compute_pressure) on N particles spread over all branches, at
   1 and 2 numba threads: evaluations/s, and the largest relative difference of P from a
   plain-numpy evaluation of the Tillotson formulae;
 - damage kernels (tensile strain + active-flaw search + rate) per particle, 1 and 2 threads;
-- flaw sampling (sph.damage.sample_flaws) at N = 1e4, 1e5, 1e6: wall time, flaws per
+- flaw sampling (sph.fragmentation.damage.sample_flaws) at N = 1e4, 1e5, 1e6: wall time, flaws per
   particle, and the relative deviation of the total from the expectation N H_N.
 """
 from __future__ import annotations
@@ -21,10 +21,10 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from sph.damage import (DEFAULT_MODE, active_flaws, damage_rate, max_tensile_strain,
+from sph.fragmentation.damage import (DEFAULT_MODE, active_flaws, damage_rate, max_tensile_strain,
                         sample_flaws)
-from sph.eos import compute_pressure
-from sph.materials import C_LONG, CS_MIN, YOUNG, basalt
+from sph.fragmentation.eos import compute_pressure
+from sph.fragmentation.materials import C_LONG, CS_MIN, YOUNG, basalt
 
 
 def numpy_tillotson(rho, u, m):

@@ -116,10 +116,10 @@ def collisional_cases(args):
 def sph_divergence(args):
     from pathlib import Path
 
-    from sph.config import Numerics
-    from sph.fragmentation import FragmentationRun
-    from sph.integrator import SimulationError
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.config import Numerics
+    from sph.fragmentation.runner import FragmentationRun
+    from sph.fragmentation.integrator import SimulationError
+    from sph.fragmentation.snapshots import read_snapshot
     from test_sph_solver_divergence import Inject, _config
 
     out = Path(args.out)
@@ -198,11 +198,11 @@ def tensile(args):
 
     from scipy import optimize
 
-    from sph.config import Numerics, Physics
-    from sph.diagnostics import pairing
-    from sph.initial import hcp_sphere, lattice_body
-    from sph.integrator import Solver
-    from sph.materials import basalt
+    from sph.fragmentation.config import Numerics, Physics
+    from sph.handoff.diagnostics import pairing
+    from sph.fragmentation.initial import hcp_sphere, lattice_body
+    from sph.fragmentation.integrator import Solver
+    from sph.fragmentation.materials import basalt
     from test_sph_tensile import _breathing_period
 
     R = 1000.0
@@ -237,10 +237,10 @@ def tensile(args):
 def tiny_projectile(args):
     import warnings
 
-    from sph.config import FragmentationConfig, Scene
-    from sph.diagnostics import energy_partition
-    from sph.fragmentation import run
-    from sph.state import TARGET
+    from sph.fragmentation.config import FragmentationConfig, Scene
+    from sph.handoff.diagnostics import energy_partition
+    from sph.fragmentation.runner import run
+    from sph.fragmentation.state import TARGET
 
     print(f"d = 293 m at 5 km/s, 45 deg, on 10 km of {args.n_target} particles, t = 0.5 s")
     print(f"{'asked':>5} {'built':>5} {'m_i/m_t':>8} {'damaged':>8} {'p_target/p_imp':>14} {'target KE':>9} "
@@ -266,10 +266,10 @@ def hard_impacts(args):
     import warnings
     from pathlib import Path
 
-    from sph.config import FragmentationConfig, Scene
-    from sph.fragmentation import FragmentationRun, prepare
+    from sph.fragmentation.config import FragmentationConfig, Scene
+    from sph.fragmentation.runner import FragmentationRun, prepare
     from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
     from test_sph_hard_impacts import grazing_figures, run_checks
 
     frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=7e3, phi=45.0, n_target=args.n_target),
@@ -315,8 +315,8 @@ def hard_impacts(args):
 def cratering_energy(args):
     import time
 
-    from sph.config import Numerics
-    from sph.integrator import CRITERION_NAMES
+    from sph.fragmentation.config import Numerics
+    from sph.fragmentation.integrator import CRITERION_NAMES
     from test_sph_cratering_energy import cratering
 
     times = np.linspace(0.0, args.t_end, 6)[1:]
@@ -340,7 +340,7 @@ def cratering_energy(args):
 def cavity(args):
     import time
 
-    from sph.config import Numerics
+    from sph.fragmentation.config import Numerics
     from test_sph_cavity_waves import cavity as run_cavity
 
     times = (25e-6, 50e-6, 100e-6, 150e-6, 200e-6)

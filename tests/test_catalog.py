@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import sph
-from sph.catalog import (Catalog, CatalogSettings, ImpactGeometry, build_catalog, largest_remnant_exists,
+from sph.catalog.fragments import (Catalog, CatalogSettings, ImpactGeometry, build_catalog, largest_remnant_exists,
                          read_catalog)
 from sph.handoff import handoff
-from sph.nbody import Reaccumulation, ReaccumulationSettings
+from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 from sph.synthetic import synthetic_breakup
 
 

@@ -45,7 +45,7 @@ BASALT = "[material]" + data_path("basalt_sevecek2017.toml").read_text().split("
 
 
 def _catalog_file(path):
-    from sph.catalog import Catalog, CatalogSettings
+    from sph.catalog.fragments import Catalog, CatalogSettings
 
     mass = np.array([1e12, 1e10, 1e9])
     d = 2 * np.cbrt(3 * mass / (4 * np.pi * 2700.0))

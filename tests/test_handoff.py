@@ -10,7 +10,7 @@ import pytest
 
 from sph.handoff import (G_SI, Bodies, HandoffSettings, HandoffWarning, contact_pairs, handoff, merge_contacts,
                          read_handoff, sphere_radius, write_handoff)
-from sph.state import IMPACTOR, TARGET, ParticleState
+from sph.fragmentation.state import IMPACTOR, TARGET, ParticleState
 
 
 def lattice(n, spacing=1.0, origin=(0.0, 0.0, 0.0)):
@@ -254,7 +254,7 @@ def test_contacts_that_appear_after_merging_are_resolved():
 def test_one_pass_matches_rebound_with_the_other_rules(rule, n_bodies):
     """The bound, mutual and approaching rules through REBOUND's own collision search (our
     merging callback)."""
-    from sph.nbody import Reaccumulation, ReaccumulationSettings
+    from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 
     b = cluster_scene()
     ours, _, rounds = merge_contacts(b, rule)
@@ -303,7 +303,7 @@ def test_synthetic_states_fill_the_parent_body(n):
 def test_later_passes_that_test_only_merged_bodies_find_every_contact(rule):
     """merge_contacts re-tests only pairs with a merged body; a search over all pairs at every
     pass gives the same bodies."""
-    from sph.handoff import _components, _merge_groups
+    from sph.handoff.contacts import _components, _merge_groups
     from sph.synthetic import synthetic_breakup
 
     st = synthetic_breakup(3000, "supercatastrophic", seed=4, impactor_particles=10)
@@ -328,7 +328,7 @@ def test_approaching_rule_lets_a_bound_receding_overlap_pass_until_it_turns_back
     """pkdgrav-like rule: two overlapping spheres receding at 0.3 of their mutual escape speed
     are bound. "bound" and "mutual" merge them at the hand-off; "approaching" does not, and the
     N-body phase merges them only once gravity has turned them back (after their apex)."""
-    from sph.nbody import Reaccumulation, ReaccumulationSettings
+    from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 
     R, rho = 100.0, 2700.0
     m = 4.0 / 3.0 * math.pi * rho * R ** 3

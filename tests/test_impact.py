@@ -49,7 +49,7 @@ def test_pipeline_from_a_given_state(tmp_path):
 
 
 def test_configuration_round_trip_and_resume_guard(tmp_path):
-    from sph.config import FragmentationConfig, Scene
+    from sph.fragmentation.config import FragmentationConfig, Scene
 
     cfg = ImpactConfig(fragmentation=FragmentationConfig(scene=Scene(d_proj=800.0, n_target=500), seed=7),
                        reaccumulation=fast_reaccumulation(n_steps=123, ballistic_factor=float("inf")))
@@ -68,7 +68,7 @@ def test_configuration_round_trip_and_resume_guard(tmp_path):
 
 KILL_SCRIPT = textwrap.dedent("""
     import sys, time
-    from sph.nbody import Reaccumulation
+    from sph.reaccumulation.nbody import Reaccumulation
     from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
     from sph.synthetic import synthetic_breakup
     if sys.argv[2:] == ["slow"]:  # the run to be killed: slowed (not changed) so the kill lands mid-run
@@ -123,7 +123,7 @@ def test_killed_and_resumed_run_gives_the_same_catalog(tmp_path):
 
 def test_cli_impact_from_a_state(tmp_path, capsys):
     from breakups.cli import main
-    from sph.snapshots import write_snapshot
+    from sph.fragmentation.snapshots import write_snapshot
 
     st = synthetic_breakup(800, "cratering", seed=2)
     snap = write_snapshot(tmp_path / "state.h5", st)
@@ -144,14 +144,14 @@ def test_cli_impact_from_a_state(tmp_path, capsys):
 
 def test_end_to_end_tiny_impact_with_the_sph_solver(tmp_path):
     """A real (tiny) impact: SPH fragmentation, hand-off, reaccumulation, catalog."""
-    from sph.config import FragmentationConfig, Scene
+    from sph.fragmentation.config import FragmentationConfig, Scene
 
     frag = FragmentationConfig(scene=Scene(D_pb=10e3, d_proj=2000.0, v_imp=5e3, phi=30.0, n_target=250,
                                            n_impactor=100), t_handoff=1.0, output_times=(0.8,))
     cfg = ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation(n_steps=2000))
-    with pytest.warns(sph.handoff.HandoffWarning):  # 1 s is too early to hand off: it says so
+    with pytest.warns(sph.handoff.spheres.HandoffWarning):  # 1 s is too early to hand off: it says so
         run = run_impact(cfg, tmp_path, progress=False, log=quiet)
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     state = read_snapshot(tmp_path / "impact.h5", groups=False).state
     assert state.t == pytest.approx(1.0)

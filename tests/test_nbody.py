@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sph.catalog import _final_owner
+from sph.catalog.fragments import _final_owner
 from sph.handoff import G_SI, Bodies, merge_contacts
-from sph.nbody import Reaccumulation, ReaccumulationSettings
+from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 
 RHO = 2700.0
 

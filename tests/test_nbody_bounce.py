@@ -1,4 +1,4 @@
-"""OpenSPH's merge-or-bounce collision model of the reaccumulation (sph.nbody, collision_model
+"""OpenSPH's merge-or-bounce collision model of the reaccumulation (sph.reaccumulation.nbody, collision_model
 "merge_or_bounce"): analytic two-sphere cases (merge below the limit, a bounce above it with the
 restitution's energy loss, the spin limit, a receding overlap ignored), the bounce-then-merge
 sequence of two spheres falling together, and resume."""
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sph.handoff import G_SI, Bodies
-from sph.nbody import Reaccumulation, ReaccumulationSettings, _encounter
+from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings, _encounter
 
 RHO = 2700.0
 BOUNCE = dict(collision_model="merge_or_bounce", ballistic_factor=math.inf, cutoff_radius=1e6)

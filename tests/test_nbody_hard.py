@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sph.handoff import G_SI, handoff
-from sph.nbody import Reaccumulation, ReaccumulationSettings
+from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationSettings
 from sph.synthetic import synthetic_breakup, virial_clump
 
 
@@ -32,7 +32,7 @@ def test_nearly_intact_target_stays_one_body_and_only_unbound_ejecta_escape(tmp_
     assert bodies.m[big] / M > 0.97  # the intact target and what falls back
     assert len(bodies) > 1 and np.sort(bodies.m)[-2] / M < 0.005  # nothing else of size
     # every hand-off body of the intact core ends in the largest remnant
-    from sph.catalog import _final_owner
+    from sph.catalog.fragments import _final_owner
 
     owner = _final_owner(len(h.bodies), res.merges["survivor"], res.merges["absorbed"])
     core_bodies = np.unique(h.particle_body[core])

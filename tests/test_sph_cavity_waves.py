@@ -16,10 +16,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Scene
-from sph.fragmentation import prepare
-from sph.integrator import Solver
-from sph.state import IMPACTOR, TARGET
+from sph.fragmentation.config import FragmentationConfig, Numerics, Scene
+from sph.fragmentation.runner import prepare
+from sph.fragmentation.integrator import Solver
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 D_TARGET = 0.06                                   # m
 D_NYLON, RHO_NYLON = 7e-3, 1150.0                 # m, kg/m^3

@@ -2,16 +2,16 @@
 Appendix B): D = 1 km target, d = 22 m projectile of 100 particles lighter than the target's
 (the paper's resolution of small projectiles), 3 km/s, 45 deg. The paper's total energy grows
 under its predictor-corrector (Figs. B.7-B.8). The solver has one integrator (the
-predictor-corrector of sph.integrator); tighter step criteria at two levels stand in for the
+predictor-corrector of sph.fragmentation.integrator); tighter step criteria at two levels stand in for the
 more accurate alternative (the paper's Bulirsch-Stoer), which it does not have.
 Figures at larger N: docs/performance.md, "sph: small, slow cratering".
 """
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Scene
-from sph.fragmentation import prepare
-from sph.integrator import Solver
+from sph.fragmentation.config import FragmentationConfig, Numerics, Scene
+from sph.fragmentation.runner import prepare
+from sph.fragmentation.integrator import Solver
 
 #: The default integrator's bound on |E(t) - E0| / E0 over the reduced run (E0: the impact energy).
 DEFAULT_BOUND = 1e-4

@@ -1,14 +1,14 @@
-"""sph.damage: Weibull flaws, activation, Grady-Kipp growth against analytic D^(1/3)(t)."""
+"""sph.fragmentation.damage: Weibull flaws, activation, Grady-Kipp growth against analytic D^(1/3)(t)."""
 import math
 
 import numpy as np
 import pytest
 
 from sph import damage as dm
-from sph.damage import (active_flaws, crack_speed, damage_max, damage_radius, damage_rate,
+from sph.fragmentation.damage import (active_flaws, crack_speed, damage_max, damage_radius, damage_rate,
                         limit_cbrt_damage, max_principal, max_tensile_strain, sample_flaws)
-from sph.materials import C_LONG, TIL_A, TIL_B, U_MELT, Y0, YOUNG, basalt
-from sph.rheology import damaged_stress
+from sph.fragmentation.materials import C_LONG, TIL_A, TIL_B, U_MELT, Y0, YOUNG, basalt
+from sph.fragmentation.rheology import damaged_stress
 
 MAT = basalt().as_array()
 K, M = 4.0e35, 9.0
@@ -254,8 +254,8 @@ def test_kernels_callable_from_a_parallel_numba_loop():
     """The contract: the solver calls these from inside prange with row views of (N, 6) arrays."""
     from numba import njit, prange
 
-    from sph.eos import tillotson
-    from sph.rheology import von_mises_factor
+    from sph.fragmentation.eos import tillotson
+    from sph.fragmentation.rheology import von_mises_factor
 
     @njit(parallel=True)
     def step(rho, u, S, cbrt_D, offsets, thresholds, count, mat, mode, out_sigma, out_rate):
@@ -294,7 +294,7 @@ def test_max_principal_is_scale_free():
     """Tiny and huge stresses give the scaled eigenvalue (no p^3 underflow or overflow)."""
     import numpy as np
 
-    from sph.damage import max_principal
+    from sph.fragmentation.damage import max_principal
 
     s = (3.0, -1.0, 0.5, 0.7, -0.2, 0.4)
     ref = np.linalg.eigvalsh(np.array([[s[0], s[3], s[4]], [s[3], s[1], s[5]], [s[4], s[5], s[2]]]))[-1]
@@ -303,7 +303,7 @@ def test_max_principal_is_scale_free():
 
 
 def test_damage_radius_factor_parses_multiples_of_h():
-    from sph.config import Numerics
+    from sph.fragmentation.config import Numerics
 
     assert [dm.damage_radius_factor(v) for v in ("volume", "h", "2h", "2.88h", " 3 h")] == \
         [0.0, 1.0, 2.0, 2.88, 3.0]

@@ -1,11 +1,11 @@
-"""sph.eos: Tillotson branches against hand formulae, continuity, sound speed, ideal gas."""
+"""sph.fragmentation.eos: Tillotson branches against hand formulae, continuity, sound speed, ideal gas."""
 import math
 
 import numpy as np
 import pytest
 
 from sph import materials as M
-from sph.eos import compute_pressure, ideal_gas, tillotson
+from sph.fragmentation.eos import compute_pressure, ideal_gas, tillotson
 
 MAT = M.basalt().as_array()
 RHO0, A, B = 2700.0, 2.67e10, 2.67e10

@@ -11,14 +11,14 @@ import math
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Physics
-from sph.equations import apply_yield
-from sph.fragmentation import _flaws_for
-from sph.initial import lattice_body
-from sph.integrator import Solver, _step_criteria
-from sph.materials import basalt
-from sph.rheology import yield_limited_stress
-from sph.state import ParticleState
+from sph.fragmentation.config import FragmentationConfig, Numerics, Physics
+from sph.fragmentation.equations import apply_yield
+from sph.fragmentation.runner import _flaws_for
+from sph.fragmentation.initial import lattice_body
+from sph.fragmentation.integrator import Solver, _step_criteria
+from sph.fragmentation.materials import basalt
+from sph.fragmentation.rheology import yield_limited_stress
+from sph.fragmentation.state import ParticleState
 
 MAT = basalt()
 
@@ -71,9 +71,9 @@ def test_drucker_prager_yield_of_the_solver_uses_the_state_pressure():
     """physics.yield_criterion = "drucker_prager": S returns onto sqrt(J2) = Y(P, D) with the
     Tillotson P of each particle, and a broken particle keeps shear strength (and stays in the
     strain-rate sums) only under compression."""
-    from sph.equations import YIELD_DRUCKER_PRAGER, shear_active
-    from sph.eos import tillotson
-    from sph.rheology import drucker_prager_yield
+    from sph.fragmentation.equations import YIELD_DRUCKER_PRAGER, shear_active
+    from sph.fragmentation.eos import tillotson
+    from sph.fragmentation.rheology import drucker_prager_yield
 
     rng = np.random.default_rng(4)
     n = 400
@@ -207,9 +207,9 @@ def test_corrected_stress_work_breaks_energy_conservation(corrected):
 def test_lattice_rotations_are_proper_seeded_and_keep_the_bodies_touching():
     from scipy.spatial import cKDTree
 
-    from sph.config import Scene
-    from sph.fragmentation import prepare
-    from sph.initial import impact_scene, lattice_rotations
+    from sph.fragmentation.config import Scene
+    from sph.fragmentation.runner import prepare
+    from sph.fragmentation.initial import impact_scene, lattice_rotations
 
     a, b = lattice_rotations(7)
     for r in (a, b):
@@ -243,8 +243,8 @@ def test_from_opensph_state_reaches_its_state_two_seconds_later(shared_data):
     """From OpenSPH's state at 0.62 s after contact to 2.62 s (N = 1e4): the default rheology
     gives the reference's slow mass (measured 0.518 vs 0.504; old defaults 0.617) and the
     neighbour speed ratio of its hand-off spheres (4.82 vs 5.10; old defaults 3.35)."""
-    from sph.diagnostics import energy_partition, neighbour_binding
-    from sph.snapshots import read_snapshot
+    from sph.handoff.diagnostics import energy_partition, neighbour_binding
+    from sph.fragmentation.snapshots import read_snapshot
 
     start = read_snapshot(shared_data(REF.format("1.0")), groups=False).state
     ref = read_snapshot(shared_data(REF.format("3.0")), groups=False).state
@@ -260,7 +260,7 @@ def test_from_opensph_state_reaches_its_state_two_seconds_later(shared_data):
 
 
 def test_binding_ratio_of_a_smooth_expansion_is_its_strain_rate_over_the_gravity_rate():
-    from sph.diagnostics import SEPARATION_BINS, binding_ratio
+    from sph.handoff.diagnostics import SEPARATION_BINS, binding_ratio
 
     rng = np.random.default_rng(2)
     x = rng.uniform(-4e3, 4e3, size=(20000, 3))

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import sph.handoff
+import sph.handoff.spheres
 from fits.energy import effective_area_fraction
-from sph.config import FragmentationConfig, Scene
-from sph.fragmentation import FragmentationRun, prepare
+from sph.fragmentation.config import FragmentationConfig, Scene
+from sph.fragmentation.runner import FragmentationRun, prepare
 from sph.pipeline import ImpactConfig, fast_reaccumulation, run_impact
-from sph.state import IMPACTOR, TARGET
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 D_PB = 10e3
 
@@ -118,10 +118,10 @@ def test_supercatastrophic_impact_leaves_no_largest_remnant(tmp_path):
     frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=7e3, phi=45.0, n_target=500), t_handoff=2.0,
                                seed=1)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sph.handoff.HandoffWarning)  # 2 s is early: the test runs fast
+        warnings.simplefilter("ignore", sph.handoff.spheres.HandoffWarning)  # 2 s is early: the test runs fast
         run = run_impact(ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation()), tmp_path,
                          progress=False, log=lambda m: None)
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     snap = read_snapshot(tmp_path / "impact.h5")
     st = snap.state
@@ -147,12 +147,12 @@ def grazing_catalog(phi: float, n_target: int, directory) -> dict:
     and Eq. (23)'s M_lr/M_tot there."""
     from fits.energy import effective_impact_energy, impact_energy, qd_star
     from fits.relations import get
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     frag = FragmentationConfig(scene=Scene(d_proj=1848.0, v_imp=5e3, phi=phi, n_target=n_target,
                                            placement="impact_parameter"), t_handoff=2.0, seed=1)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sph.handoff.HandoffWarning)
+        warnings.simplefilter("ignore", sph.handoff.spheres.HandoffWarning)
         run = run_impact(ImpactConfig(fragmentation=frag, reaccumulation=fast_reaccumulation()), directory,
                          progress=False, log=lambda m: None)
     cat = run.catalog

@@ -1,11 +1,11 @@
-"""sph.materials: Table 1 basalt, validation of material files, derived elastic constants."""
+"""sph.fragmentation.materials: Table 1 basalt, validation of material files, derived elastic constants."""
 import math
 
 import numpy as np
 import pytest
 
 from sph import materials as M
-from sph.materials import Material, basalt
+from sph.fragmentation.materials import Material, basalt
 
 BASALT_TOML = """\
 [material]

@@ -1,11 +1,11 @@
-"""sph.rheology: von Mises and Drucker-Prager yielding, damaged stress limits, Hooke's law with
+"""sph.fragmentation.rheology: von Mises and Drucker-Prager yielding, damaged stress limits, Hooke's law with
 Jaumann rotation."""
 import math
 
 import numpy as np
 import pytest
 
-from sph.rheology import (damaged_stress, deviatoric_stress_rate, double_dot,
+from sph.fragmentation.rheology import (damaged_stress, deviatoric_stress_rate, double_dot,
                           drucker_prager_factor, drucker_prager_yield, von_mises_factor,
                           yield_stress)
 

@@ -1,5 +1,5 @@
 from breakups.cli import main
-from sph.snapshots import read_snapshot
+from sph.fragmentation.snapshots import read_snapshot
 
 
 def test_breakups_sph_runs_a_small_scene_and_writes_its_config(tmp_path, capsys):

@@ -1,7 +1,7 @@
 import astropy.units as u
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Physics, Scene
+from sph.fragmentation.config import FragmentationConfig, Numerics, Physics, Scene
 
 
 def test_defaults_follow_the_paper():

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Scene
-from sph.fragmentation import prepare
-from sph.integrator import Solver
+from sph.fragmentation.config import FragmentationConfig, Numerics, Scene
+from sph.fragmentation.runner import prepare
+from sph.fragmentation.integrator import Solver
 
 
 def _collide(numerics, t_end=0.5):
@@ -51,11 +51,11 @@ def test_energy_error_is_small_and_shrinks_with_the_step(default_run):
 
 
 def test_small_runs_step_on_one_thread_with_the_same_result(monkeypatch):
-    """Below SERIAL_BELOW particles a step runs on one numba thread (sph.integrator) and gives the
+    """Below SERIAL_BELOW particles a step runs on one numba thread (sph.fragmentation.integrator) and gives the
     state the threaded kernels give; the caller's thread count is restored after each step."""
     import numba
 
-    import sph.integrator as integrator
+    import sph.fragmentation.integrator as integrator
 
     def run(serial_below):
         monkeypatch.setattr(integrator, "SERIAL_BELOW", serial_below)

@@ -4,10 +4,10 @@ snapshot and checkpoint stay readable (and resumable)."""
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Numerics, Scene
-from sph.fragmentation import FragmentationRun
-from sph.integrator import SimulationError
-from sph.snapshots import read_snapshot
+from sph.fragmentation.config import FragmentationConfig, Numerics, Scene
+from sph.fragmentation.runner import FragmentationRun
+from sph.fragmentation.integrator import SimulationError
+from sph.fragmentation.snapshots import read_snapshot
 
 OUT = 0.005          # an output time before the divergence [s]
 

@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from sph.config import FragmentationConfig, Scene
-from sph.fragmentation import FragmentationRun, run
-from sph.integrator import SimulationError
-from sph.snapshots import read_snapshot
-from sph.state import IMPACTOR, TARGET
+from sph.fragmentation.config import FragmentationConfig, Scene
+from sph.fragmentation.runner import FragmentationRun, run
+from sph.fragmentation.integrator import SimulationError
+from sph.fragmentation.snapshots import read_snapshot
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 T_END = 0.25
 
@@ -132,8 +132,8 @@ def test_a_diverging_run_stops_with_a_diagnosis_and_leaves_the_last_good_state(t
 
 def test_a_damaged_starting_state_keeps_its_damage():
     # e.g. a run restarted from a snapshot: the activated-fraction cap must not erase D
-    from sph.fragmentation import prepare
-    from sph.integrator import Solver
+    from sph.fragmentation.runner import prepare
+    from sph.fragmentation.integrator import Solver
 
     cfg = _config()
     state, flaws, _ = prepare(cfg)

@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from sph.initial import hcp_sphere, impact_scene, impactor_particles, lattice_body
-from sph.neighbours import find_neighbours
-from sph.state import IMPACTOR, TARGET
+from sph.fragmentation.initial import hcp_sphere, impact_scene, impactor_particles, lattice_body
+from sph.fragmentation.neighbours import find_neighbours
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 
 @pytest.mark.parametrize("n", [200, 1000, 10_000])

@@ -1,10 +1,10 @@
 """Invariance of the solid-body equations: translation, rest, rigid rotation."""
 import numpy as np
 
-from sph.config import Numerics, Physics
-from sph.initial import lattice_body
-from sph.integrator import Solver
-from sph.materials import basalt
+from sph.fragmentation.config import Numerics, Physics
+from sph.fragmentation.initial import lattice_body
+from sph.fragmentation.integrator import Solver
+from sph.fragmentation.materials import basalt
 
 MAT = basalt()
 RHO0 = MAT.density

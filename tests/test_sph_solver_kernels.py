@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from sph.kernels import grad_factor, kernel, kernel_derivative
+from sph.fragmentation.kernels import grad_factor, kernel, kernel_derivative
 
 
 @pytest.mark.parametrize("h", [0.3, 1.0, 250.0])

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
 
-from sph.neighbours import find_neighbours
+from sph.fragmentation.neighbours import find_neighbours
 
 
 def _brute(x, h):

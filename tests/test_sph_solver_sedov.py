@@ -2,11 +2,11 @@
 import numpy as np
 import pytest
 
-from sph.config import Numerics, Physics
-from sph.initial import lattice_body
-from sph.integrator import Solver
-from sph.kernels import kernel
-from sph.materials import basalt
+from sph.fragmentation.config import Numerics, Physics
+from sph.fragmentation.initial import lattice_body
+from sph.fragmentation.integrator import Solver
+from sph.fragmentation.kernels import kernel
+from sph.fragmentation.materials import basalt
 
 XI = 1.15167  # gamma = 5/3 (REFERENCE-FACTS)
 

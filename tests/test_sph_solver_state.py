@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sph.state import IMPACTOR, ParticleState
+from sph.fragmentation.state import IMPACTOR, ParticleState
 
 
 def _two():

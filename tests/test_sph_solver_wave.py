@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from sph.config import Numerics, Physics
-from sph.initial import hcp_box
-from sph.integrator import Solver
-from sph.materials import basalt
-from sph.state import ParticleState
+from sph.fragmentation.config import Numerics, Physics
+from sph.fragmentation.initial import hcp_box
+from sph.fragmentation.integrator import Solver
+from sph.fragmentation.materials import basalt
+from sph.fragmentation.state import ParticleState
 
 
 class LateralConfinement:

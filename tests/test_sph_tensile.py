@@ -1,5 +1,5 @@
 """Tensile instability (issue 12, item 5): a stretched elastic body must not clump into particle
-pairs. The detector (sph.diagnostics.pairing), a spinning elastic sphere whose interior holds a
+pairs. The detector (sph.handoff.diagnostics.pairing), a spinning elastic sphere whose interior holds a
 tension of about 1 GPa (pairs form without a remedy, none with Monaghan's artificial stress), and
 the remedy's cost on an analytic solution (the breathing mode of a free elastic sphere)."""
 import dataclasses
@@ -10,12 +10,12 @@ import pytest
 from scipy import optimize
 from scipy.spatial import cKDTree
 
-from sph.config import Numerics, Physics
-from sph.diagnostics import pairing
-from sph.initial import hcp_sphere, lattice_body
-from sph.integrator import Solver
-from sph.materials import basalt
-from sph.state import ParticleState
+from sph.fragmentation.config import Numerics, Physics
+from sph.handoff.diagnostics import pairing
+from sph.fragmentation.initial import hcp_sphere, lattice_body
+from sph.fragmentation.integrator import Solver
+from sph.fragmentation.materials import basalt
+from sph.fragmentation.state import ParticleState
 
 R = 1000.0
 

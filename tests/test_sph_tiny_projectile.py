@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from breakups.cli import main
-from sph.config import IMPACTOR_PARTICLE_FLOOR, PAPER_IMPACTOR_PARTICLES, FragmentationConfig, Scene
-from sph.fragmentation import prepare
-from sph.initial import impact_scene
-from sph.state import IMPACTOR, TARGET
+from sph.fragmentation.config import IMPACTOR_PARTICLE_FLOOR, PAPER_IMPACTOR_PARTICLES, FragmentationConfig, Scene
+from sph.fragmentation.runner import prepare
+from sph.fragmentation.initial import impact_scene
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 D_SMALL = 293.0   # the paper's smallest projectile [m], on the 10 km target
 

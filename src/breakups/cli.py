@@ -18,9 +18,9 @@ from breakups import __version__
 #: Modules that register subcommands, in the order they appear in ``--help``.
 COMMAND_MODULES = (
     "fits.cli",
-    "sph.cli",
-    "sph.impact_cli",
-    "sph.sweep_cli",
+    "sph.cli.run_sph",
+    "sph.cli.impact",
+    "sph.cli.sweep",
     "collisional.cli",
     "collisional.invert_cli",
 )

@@ -11,17 +11,17 @@ N-body stages, from their own checkpoints):
 ==============================  =================================================================
 ``config.toml``                 the effective configuration (compared on resume)
 ``run.json``                    stages done, wall time per stage, seed, code version
-``impact.h5``                   SPH state at t_handoff (:mod:`sph.snapshots`); next to it the
+``impact.h5``                   SPH state at t_handoff (:mod:`sph.fragmentation.snapshots`); next to it the
                                 solver's checkpoint and ``impact_snapshots/`` (output times)
 ``handoff.h5``                  spheres after contact merging, vapour, hand-off conditions
-``reaccumulation.checkpoint.h5``  N-body checkpoint (:class:`sph.nbody.Reaccumulation`)
+``reaccumulation.checkpoint.h5``  N-body checkpoint (:class:`sph.reaccumulation.nbody.Reaccumulation`)
 ``reaccumulation.h5``           N-body result: bodies, escaped table, merge log, history
 ``catalog.h5``                  the fragment catalog (docs/catalog.md), read by
                                 :func:`sph.read_catalog`
 ``catalog_{sfd,speeds,angles}.png``  plots of the SFD, speed histogram, angular distribution
 ==============================  =================================================================
 
-The fragmentation stage calls :func:`sph.fragmentation.run`. A run can also start from a
+The fragmentation stage calls :func:`sph.fragmentation.runner.run`. A run can also start from a
 given SPH state (``run_impact(config, dir, state=...)``, e.g. a snapshot of another run or a
 synthetic state of :mod:`sph.synthetic`); the fragmentation stage is then recorded as given.
 """
@@ -38,9 +38,9 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sph.catalog import CatalogSettings
+from sph.catalog.fragments import CatalogSettings
 from sph.handoff import HandoffSettings
-from sph.nbody import ReaccumulationSettings
+from sph.reaccumulation.nbody import ReaccumulationSettings
 
 STAGES = ("fragment", "handoff", "reaccumulate", "catalog")
 
@@ -52,7 +52,7 @@ STAGES = ("fragment", "handoff", "reaccumulate", "catalog")
 @dataclass(frozen=True)
 class ImpactConfig:
     """Everything that defines an impact run: the fragmentation configuration
-    (:class:`sph.config.FragmentationConfig`; None for a run from a given state) and the
+    (:class:`sph.fragmentation.config.FragmentationConfig`; None for a run from a given state) and the
     settings of the hand-off, the reaccumulation and the catalog.
 
     The contact rule of the hand-off is the one the reaccumulation uses (they must agree).
@@ -65,10 +65,10 @@ class ImpactConfig:
 
     def __post_init__(self):
         if self.fragmentation is not None:
-            from sph.config import FragmentationConfig
+            from sph.fragmentation.config import FragmentationConfig
 
             if not isinstance(self.fragmentation, FragmentationConfig):
-                raise ValueError("fragmentation must be a sph.config.FragmentationConfig or None")
+                raise ValueError("fragmentation must be a sph.fragmentation.config.FragmentationConfig or None")
         if self.handoff.contact_rule != self.reaccumulation.contact_rule:
             raise ValueError(f"the hand-off and the reaccumulation must use one contact rule, got "
                              f"{self.handoff.contact_rule!r} and {self.reaccumulation.contact_rule!r}")
@@ -95,7 +95,7 @@ class ImpactConfig:
         mine = {k: d.pop(k) for k in ("handoff", "reaccumulation", "catalog") if k in d}
         frag = None
         if d:
-            from sph.config import FragmentationConfig
+            from sph.fragmentation.config import FragmentationConfig
 
             frag = FragmentationConfig.from_dict(d)
         ho = mine.get("handoff", {})
@@ -227,7 +227,7 @@ class _Status:
 
 
 def _latest_snapshot_before(folder: Path, t: float):
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     if not folder.is_dir():
         return None
@@ -247,10 +247,10 @@ def run_impact(config: ImpactConfig, directory, *, resume: bool = False, progres
     an earlier state of the same run, for the damage condition of the hand-off).
     ``progress``: progress lines on stderr; ``log``: where stage messages go (default stderr).
     """
-    from sph.catalog import build_catalog, read_catalog
+    from sph.catalog.fragments import build_catalog, read_catalog
     from sph.handoff import handoff, read_handoff, write_handoff
-    from sph.nbody import Reaccumulation, ReaccumulationResult
-    from sph.snapshots import read_snapshot, write_snapshot
+    from sph.reaccumulation.nbody import Reaccumulation, ReaccumulationResult
+    from sph.fragmentation.snapshots import read_snapshot, write_snapshot
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     d = Path(directory)
@@ -293,7 +293,7 @@ def run_impact(config: ImpactConfig, directory, *, resume: bool = False, progres
         else:
             if config.fragmentation is None:
                 raise ValueError("no fragmentation configuration and no SPH state given")
-            from sph.fragmentation import run as run_fragmentation
+            from sph.fragmentation.runner import run as run_fragmentation
 
             sc = config.fragmentation.scene
             say(f"[1/4] fragment: SPH, N_target = {sc.n_target}, to t = {config.fragmentation.t_handoff:g} s")

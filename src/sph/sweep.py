@@ -117,8 +117,8 @@ class SweepGrid:
 
     def _expand(self):
         from fits.energy import effective_impact_energy, impact_energy, qd_star
-        from sph.config import Scene
-        from sph.impact_cli import override, scene_config
+        from sph.fragmentation.config import Scene
+        from sph.cli.impact import override, scene_config
 
         kind = self.projectile
         tag = {"d_proj": "d", "q_ratio": "q", "q_eff_ratio": "qeff"}[kind]
@@ -400,7 +400,7 @@ def _finished(run: SweepRun, d: Path) -> dict | None:
             return None  # the task says why (cannot resume a different configuration)
     except (OSError, ValueError, KeyError):
         return None
-    from sph.catalog import read_catalog
+    from sph.catalog.fragments import read_catalog
 
     return _row(run.name, run.scene, read_catalog(d / "catalog.h5").summary(), status["timings"])
 

@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from sph.state import IMPACTOR, TARGET, ParticleState
+from sph.fragmentation.state import IMPACTOR, TARGET, ParticleState
 
 G_SI = 6.674e-11
 
@@ -161,7 +161,7 @@ def virial_clump(n: int, kinetic_ratio: float, *, radius: float = 2e3, sphere_ra
     a ball of ``radius`` [m], at rest on average, with random isotropic velocities scaled so that
     their kinetic energy is ``kinetic_ratio`` times the magnitude of the clump's gravitational
     energy W = -sum G m_i m_j / r_ij (0.5: virial equilibrium; 1: zero total energy, the knife
-    edge between reaccumulation and dispersal). Returns :class:`sph.handoff.Bodies`."""
+    edge between reaccumulation and dispersal). Returns :class:`sph.handoff.spheres.Bodies`."""
     from sph.handoff import Bodies
 
     if int(n) < 2:

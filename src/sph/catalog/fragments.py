@@ -46,7 +46,7 @@ class ImpactGeometry:
     are measured from -direction towards offset, so the projectile's velocity points at 180 deg
     and the point of impact lies at phi_imp (as in the paper's Fig. 3).
 
-    The default is the geometry of :func:`sph.initial.impact_scene`: projectile moving along -x,
+    The default is the geometry of :func:`sph.fragmentation.initial.impact_scene`: projectile moving along -x,
     offset along +y, impact plane xy (the angle is then atan2(v_y, v_x)).
     """
 
@@ -506,7 +506,7 @@ def _save(fig, path) -> Path:
 def build_catalog(state, handoff, reaccumulation, settings: CatalogSettings = CatalogSettings(), *,
                   config: dict | None = None, meta: dict | None = None) -> Catalog:
     """The catalog of a run from its SPH ``state`` (masses and body ids of the particles), its
-    :class:`~sph.handoff.HandoffResult` and its :class:`~sph.nbody.ReaccumulationResult`.
+    :class:`~sph.handoff.spheres.HandoffResult` and its :class:`~sph.reaccumulation.nbody.ReaccumulationResult`.
 
     Every SPH particle is traced through the hand-off (its sphere, then the contact merging) and
     the merge log of the reaccumulation to the fragment it ended in, so each fragment knows how

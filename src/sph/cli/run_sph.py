@@ -1,7 +1,7 @@
 """``breakups sph``: run the SPH fragmentation phase of one impact to t_handoff.
 
 The scene (target, projectile, speed, angle, resolution) comes from the options,
-on top of an optional TOML configuration (``--config``; see ``sph.config``); the
+on top of an optional TOML configuration (``--config``; see ``sph.fragmentation.config``); the
 effective configuration is stored in every output file. Lengths in km, speeds in
 km/s on the command line (SI in the TOML file). Example, the paper's 10 km target
 hit by a 1 km projectile at 5 km/s and 45 deg with 1e4 particles, for 1 s:
@@ -46,7 +46,7 @@ def build_config(args):
     """The FragmentationConfig of the parsed options (ValueError on bad input)."""
     import dataclasses
 
-    from .config import FragmentationConfig, Scene
+    from sph.fragmentation.config import FragmentationConfig, Scene
 
     cfg = FragmentationConfig.from_toml(args.config) if args.config else FragmentationConfig()
     scene = dataclasses.asdict(cfg.scene)
@@ -83,8 +83,8 @@ def run(args) -> int:
         if not 1 <= args.threads <= numba.config.NUMBA_NUM_THREADS:
             raise ValueError(f"--threads must be in [1, {numba.config.NUMBA_NUM_THREADS}], got {args.threads}")
         numba.set_num_threads(args.threads)
-    from .fragmentation import run as run_fragmentation
-    from .integrator import SimulationError
+    from sph.fragmentation.runner import run as run_fragmentation
+    from sph.fragmentation.integrator import SimulationError
 
     d = cfg.scene.projectile_diameter(cfg.material.density)
     if not args.quiet:

@@ -88,7 +88,8 @@ import rebound
 from numba import njit, prange
 
 from fits.units import in_range, positive
-from sph.handoff import CONTACT_RULES, G_SI, RULE_CODES, Bodies, contact_pairs
+from sph.handoff.bodies import G_SI, Bodies
+from sph.handoff.contacts import CONTACT_RULES, RULE_CODES, contact_pairs
 
 # Layout of struct reb_particle in REBOUND 5.2 (14 doubles): x y z vx vy vz ax ay az m r name ap sim.
 _PSIZE = ctypes.sizeof(rebound.Particle) // 8
@@ -96,7 +97,7 @@ _COL = {"x": rebound.Particle.x.offset // 8, "vx": rebound.Particle.vx.offset //
         "m": rebound.Particle.m.offset // 8, "r": rebound.Particle.r.offset // 8,
         "ap": rebound.Particle.ap.offset // 8}
 if ctypes.sizeof(rebound.Particle) % 8 or _COL != {"x": 0, "vx": 3, "m": 9, "r": 10, "ap": 12}:
-    raise ImportError(f"sph.nbody expects the REBOUND 5.2 particle layout, found {_COL} "
+    raise ImportError(f"sph.reaccumulation.nbody expects the REBOUND 5.2 particle layout, found {_COL} "
                       f"(rebound {rebound.__version__})")
 
 CHECKPOINT_FORMAT = "asteroid-breakups reaccumulation checkpoint"
@@ -118,7 +119,7 @@ class ReaccumulationSettings:
         Cut-off radius for escapers, in units of R_pb (the radius of the summed volume of all
         bodies), or in metres if ``cutoff_radius`` is given.
     contact_rule
-        Which pairs found by the collision search merge (:func:`sph.handoff.contact_pairs`):
+        Which pairs found by the collision search merge (:func:`sph.handoff.contacts.contact_pairs`):
         ``"bound"`` lets a pair that overlapped already at the start of the step and separates
         faster than its mutual escape speed fly apart; ``"mutual"`` lets such a pair pass
         whenever it moves faster than its mutual escape speed, approaching or not;
@@ -235,7 +236,7 @@ class ReaccumulationSettings:
 @dataclass
 class ReaccumulationResult:
     """Outcome of the reaccumulation. Bodies are identified by the integer ids they were given
-    (their index in the handed-off :class:`~sph.handoff.Bodies` by default).
+    (their index in the handed-off :class:`~sph.handoff.spheres.Bodies` by default).
 
     ``bodies``/``ids``: the bodies left at ``t_end`` (in REBOUND or ballistic); ``escaped``: a
     dict of arrays id, t, m, r, x (n, 3), v (n, 3) and distance (from the barycentre of the
@@ -680,7 +681,7 @@ class Reaccumulation:
 
     def _exempt_from_contacts(self):
         """A new run's exemption list: the pairs overlapping now that the contact rule lets
-        pass (:func:`sph.handoff.contact_pairs` with "overlap" minus those with the rule)."""
+        pass (:func:`sph.handoff.contacts.contact_pairs` with "overlap" minus those with the rule)."""
         ids, x, v, m, rt = self._arrays()
         if self._rule == "overlap" or m.size < 2:
             return

@@ -13,7 +13,7 @@ Layout (``format = "breakups-sph-snapshot"``, ``format_version = 1``)::
     /particles/cs     (N,)   sound speed [m/s]     /particles/damage (N,) D in [0, 1]
     /particles/body   (N,)   int32, 0 target, 1 impactor
     /diagnostics/*    optional per-step diagnostics (time, dt, criterion, ...)
-    /checkpoint/*     optional solver state needed to resume (see sph.fragmentation)
+    /checkpoint/*     optional solver state needed to resume (see sph.fragmentation.runner)
 
 Writes go to a temporary file in the same folder, then ``os.replace``
 (:func:`breakups.atomic.atomic_path`): a reader never sees a half-written snapshot
@@ -30,7 +30,7 @@ import numpy as np
 
 from breakups.inputs import open_hdf5
 
-from .state import PARTICLE_FIELDS, STRESS_COMPONENTS, ParticleState
+from sph.fragmentation.state import PARTICLE_FIELDS, STRESS_COMPONENTS, ParticleState
 
 FORMAT = "breakups-sph-snapshot"
 FORMAT_VERSION = 1
@@ -62,7 +62,7 @@ def write_snapshot(path, state: ParticleState, config=None, *, seed=None, diagno
                    checkpoint=None, attrs=None) -> Path:
     """Write ``state`` to ``path`` atomically; returns the path.
 
-    ``config``: a :class:`sph.config.FragmentationConfig` (stored as TOML; its seed is
+    ``config``: a :class:`sph.fragmentation.config.FragmentationConfig` (stored as TOML; its seed is
     used unless ``seed`` is given). ``diagnostics`` / ``checkpoint``: dicts of
     arrays (nested dicts become groups, strings and scalars attributes).
     """
@@ -117,11 +117,11 @@ class Snapshot:
 
     @property
     def config(self):
-        """The stored :class:`sph.config.FragmentationConfig` (None if none was stored)."""
+        """The stored :class:`sph.fragmentation.config.FragmentationConfig` (None if none was stored)."""
         text = self.attrs.get("config", "")
         if not text:
             return None
-        from .config import FragmentationConfig
+        from sph.fragmentation.config import FragmentationConfig
 
         return FragmentationConfig.from_toml(text)
 

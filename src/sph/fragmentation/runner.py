@@ -1,12 +1,12 @@
 r"""The fragmentation phase of one impact: set-up, run to t_handoff, snapshots, resume.
 
-    from sph.config import FragmentationConfig, Scene
-    from sph.fragmentation import run
+    from sph.fragmentation.config import FragmentationConfig, Scene
+    from sph.fragmentation.runner import run
     state = run(FragmentationConfig(scene=Scene(d_proj=1e3, n_target=10_000)),
                 snapshot_path="impact.h5")
 
 Set-up (:func:`prepare`): the target and impactor of the scene as HCP lattice
-spheres (:func:`sph.initial.impact_scene`; with ``Scene.lattice = "random"`` each lattice
+spheres (:func:`sph.fragmentation.initial.impact_scene`; with ``Scene.lattice = "random"`` each lattice
 turned by a rotation drawn from the seed), Weibull flaws drawn per body with the
 configuration's seed (target first, then impactor, each with its own volume; Benz
 & Asphaug 1994), everything at rho0, u = 0, S = 0, D = 0.
@@ -36,16 +36,16 @@ import numpy as np
 
 from breakups.inputs import check_overwritable
 
-from .config import PAPER_IMPACTOR_PARTICLES, FragmentationConfig
-from .integrator import CRITERION_NAMES, SimulationError, Solver
-from .snapshots import FORMAT as SNAPSHOT_FORMAT
-from .snapshots import read_snapshot, write_snapshot
-from .state import IMPACTOR, TARGET, ParticleState
+from sph.fragmentation.config import PAPER_IMPACTOR_PARTICLES, FragmentationConfig
+from sph.fragmentation.integrator import CRITERION_NAMES, SimulationError, Solver
+from sph.fragmentation.snapshots import FORMAT as SNAPSHOT_FORMAT
+from sph.fragmentation.snapshots import read_snapshot, write_snapshot
+from sph.fragmentation.state import IMPACTOR, TARGET, ParticleState
 
 
 def _flaws_for(state: ParticleState, config: FragmentationConfig, d_proj: float):
     """Weibull flaws of every particle, drawn per body (target, impactor) from the seed."""
-    from .damage import Flaws, sample_flaws
+    from sph.fragmentation.damage import Flaws, sample_flaws
 
     mat = config.material
     rng = np.random.default_rng(config.seed)
@@ -73,7 +73,7 @@ def _flaws_for(state: ParticleState, config: FragmentationConfig, d_proj: float)
 
 def prepare(config: FragmentationConfig):
     """``(state, flaws, d_proj)`` of the scene at t = 0 (module docstring)."""
-    from .initial import impact_scene, lattice_rotations
+    from sph.fragmentation.initial import impact_scene, lattice_rotations
 
     sc = config.scene
     d_proj = sc.projectile_diameter(config.material.density)

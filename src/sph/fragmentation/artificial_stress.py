@@ -23,8 +23,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .equations import PAIR_FASTMATH
-from .kernels import grad_factor, kernel
+from sph.fragmentation.equations import PAIR_FASTMATH
+from sph.fragmentation.kernels import grad_factor, kernel
 
 #: n of f_ij^n (Gray et al. 2001).
 EXPONENT = 4

@@ -43,10 +43,10 @@ def register(subparsers) -> None:
                     help="paper: dt 5 s x 50,000 steps, no shortcut; fast (default): validated shortcuts")
     nb.add_argument("--contact-rule", choices=("bound", "overlap", "mutual", "approaching"),
                     help="which touching spheres merge, at the hand-off and in the N-body phase "
-                         "(default mutual; see sph.handoff.contact_pairs)")
+                         "(default mutual; see sph.handoff.contacts.contact_pairs)")
     nb.add_argument("--collision-model", choices=("merge", "merge_or_bounce"),
                     help="what a new contact in the N-body phase does: merge (default; the paper's "
-                         "perfect sticking) or merge_or_bounce (OpenSPH's; see sph.nbody)")
+                         "perfect sticking) or merge_or_bounce (OpenSPH's; see sph.reaccumulation.nbody)")
     nb.add_argument("--dt", type=float, metavar="S", help="N-body time step [s] (overrides the preset)")
     nb.add_argument("--n-steps", type=int, metavar="N", help="number of N-body steps (overrides the preset)")
     p.add_argument("--config", metavar="TOML", help="full run configuration (as written to <out>/config.toml)")
@@ -67,7 +67,7 @@ def build_config(args):
     else:
         scene = None
         if not args.from_state:
-            from sph.config import Scene
+            from sph.fragmentation.config import Scene
 
             proj = {"d_proj": args.d_proj * 1e3} if args.d_proj is not None else (
                 {"q_ratio": args.q_ratio} if args.q_ratio is not None else {"q_eff_ratio": args.q_eff_ratio or 1.0})
@@ -78,7 +78,7 @@ def build_config(args):
 
 
 def scene_config(scene, *, t_handoff: float = 10.0, seed: int = 0, preset: str = "fast"):
-    """The :class:`sph.pipeline.ImpactConfig` of ``breakups impact`` for a :class:`sph.config.Scene`
+    """The :class:`sph.pipeline.ImpactConfig` of ``breakups impact`` for a :class:`sph.fragmentation.config.Scene`
     (None: a run from a given state): a snapshot at 0.8 t_handoff, the reaccumulation ``preset``."""
     from sph.pipeline import ImpactConfig, fast_reaccumulation, paper_reaccumulation
 
@@ -86,7 +86,7 @@ def scene_config(scene, *, t_handoff: float = 10.0, seed: int = 0, preset: str =
         raise ValueError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
     frag = None
     if scene is not None:
-        from sph.config import FragmentationConfig
+        from sph.fragmentation.config import FragmentationConfig
 
         frag = FragmentationConfig(scene=scene, t_handoff=t_handoff, seed=seed, output_times=(0.8 * t_handoff,))
     re = fast_reaccumulation() if preset == "fast" else paper_reaccumulation()
@@ -117,7 +117,7 @@ def run(args) -> int:
     import math
 
     from sph.pipeline import run_impact
-    from sph.snapshots import read_snapshot
+    from sph.fragmentation.snapshots import read_snapshot
 
     cfg = build_config(args)
     state = read_snapshot(args.from_state, groups=False).state if args.from_state else None

@@ -123,7 +123,7 @@ def damaged_stress(P, s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, f, D):
     scales the (yield-limited, factor f) deviatoric stress S by (1 - D) in both signs.
     Returns (sig_xx, sig_yy, sig_zz, sig_xy, sig_xz, sig_yz). D is the damage itself
     (not D^(1/3)), clipped here to [0, 1]; a floor on 1 - D (Appendix C) is applied
-    to D in :mod:`sph.damage`.
+    to D in :mod:`sph.fragmentation.damage`.
     """
     if D < 0.0:
         D = 0.0

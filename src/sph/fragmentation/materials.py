@@ -1,8 +1,8 @@
 """Material parameters of the fragmentation phase (Table 1 of Sevecek et al. 2017).
 
 A :class:`Material` holds the Tillotson, elastic, plastic and Weibull parameters of one
-body material in SI units. The numba kernels in :mod:`sph.eos`, :mod:`sph.rheology` and
-:mod:`sph.damage` do not take the dataclass: they take the float64 vector returned by
+body material in SI units. The numba kernels in :mod:`sph.fragmentation.eos`, :mod:`sph.fragmentation.rheology` and
+:mod:`sph.fragmentation.damage` do not take the dataclass: they take the float64 vector returned by
 :meth:`Material.as_array`, indexed by the module-level constants below.
 
 Index constants of :meth:`Material.as_array` (all SI):
@@ -42,10 +42,10 @@ Defaults of the optional parameters:
   below u_iv = 4.72e6 J/kg, so basalt loses its shear strength before it starts to
   vaporise.
 - ``cs_floor_fraction`` = 0.25: the Tillotson sound speed is floored at
-  ``cs_floor_fraction * sqrt(A / rho0)`` (786 m/s for basalt), see :func:`sph.eos.tillotson`.
+  ``cs_floor_fraction * sqrt(A / rho0)`` (786 m/s for basalt), see :func:`sph.fragmentation.eos.tillotson`.
 - ``cohesion`` = 9e7 Pa, ``internal_friction`` = 2.0, ``dry_friction`` = 0.8: the
   pressure-dependent strength of Collins et al. (2004, MAPS 39, 217) used only with
-  ``physics.yield_criterion = "drucker_prager"`` (:func:`sph.rheology.drucker_prager_yield`);
+  ``physics.yield_criterion = "drucker_prager"`` (:func:`sph.fragmentation.rheology.drucker_prager_yield`);
   the values are OpenSPH's defaults for rock (its ``rheology.cohesion``,
   ``internal_friction``, ``dry_friction``), within Collins et al.'s ranges for
   crystalline rock (mu_i 1-2, mu_d 0.6-0.8). The von Mises limit Y_M of that model is

@@ -47,12 +47,12 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from . import artificial_stress
-from . import equations as eq
-from .config import Numerics, Physics
-from .materials import Material
-from .neighbours import NeighbourSearch, spatial_order
-from .state import ParticleState
+import sph.fragmentation.artificial_stress as artificial_stress
+import sph.fragmentation.equations as eq
+from sph.fragmentation.config import Numerics, Physics
+from sph.fragmentation.materials import Material
+from sph.fragmentation.neighbours import NeighbourSearch, spatial_order
+from sph.fragmentation.state import ParticleState
 
 #: Names of the step criteria as stored in the history (codes are the indices).
 CRITERION_NAMES = ("courant", "density", "energy", "stress", "damage", "dt_max", "output")
@@ -283,8 +283,8 @@ SERIAL_BELOW = 2_000
 class Solver:
     """Predictor-corrector SPH solver for a set of particles (module docstring).
 
-    ``state``: the initial :class:`~sph.state.ParticleState` (D and body ids used
-    as given). ``flaws``: a :class:`sph.damage.Flaws` for the particles in state
+    ``state``: the initial :class:`~sph.fragmentation.state.ParticleState` (D and body ids used
+    as given). ``flaws``: a :class:`sph.fragmentation.damage.Flaws` for the particles in state
     order (required when ``physics.fracture``). ``accelerations``: the gravity seam.
     """
 
@@ -300,7 +300,7 @@ class Solver:
             raise ValueError("state must hold at least one particle")
         if self.physics.fracture:
             if flaws is None:
-                raise ValueError("physics.fracture needs flaws (sph.damage.sample_flaws)")
+                raise ValueError("physics.fracture needs flaws (sph.fragmentation.damage.sample_flaws)")
             if flaws.n_particles != n:
                 raise ValueError(f"flaws are for {flaws.n_particles} particles, state has {n}")
             self.flaw_offsets = np.ascontiguousarray(flaws.offsets, dtype=np.int64)
@@ -381,7 +381,7 @@ class Solver:
 
     @property
     def _yield_criterion(self) -> int:
-        """The numba code of ``physics.yield_criterion`` (sph.equations.YIELD_*)."""
+        """The numba code of ``physics.yield_criterion`` (sph.fragmentation.equations.YIELD_*)."""
         if self.physics.yield_criterion == "drucker_prager":
             return eq.YIELD_DRUCKER_PRAGER
         return eq.YIELD_VON_MISES

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .materials import C_LONG, MU, RHO0, TIL_A
+from sph.fragmentation.materials import C_LONG, MU, RHO0, TIL_A
 
 # --- mode bit field of damage_rate / damage_max / limit_cbrt_damage -------------------
 RATE_CBRT_N = 0
@@ -242,7 +242,7 @@ def max_tensile_strain(sigma6, young_modulus, damage):
 
     ``sigma6``: the total stress in the [xx, yy, zz, xy, xz, yz] layout (a row view of an
     (N, 6) array or a 6-tuple), as carried by the damaged material, i.e. the output of
-    :func:`sph.rheology.damaged_stress`; dividing by the damaged modulus (1 - D) E then
+    :func:`sph.fragmentation.rheology.damaged_stress`; dividing by the damaged modulus (1 - D) E then
     recovers the strain of the material (Benz & Asphaug 1994, Sec. 3.3). (1 - D) is
     floored at 1e-20 so D = 1 gives a finite value.
     """

@@ -8,7 +8,7 @@ pair is visited twice (once from each side). Per evaluation:
    damaged total stress, and the signal speed used by the Courant criterion. With
    ``Physics.damaged_yield`` (default) sigma = -(1 - D H(-P)) P 1 + S, S returned onto the
    damaged yield surface (1 - D) Y by :func:`apply_yield`, the plastic return of each
-   integration stage (``sph.rheology.yield_limited_stress``); otherwise the paper's
+   integration stage (``sph.fragmentation.rheology.yield_limited_stress``); otherwise the paper's
    sigma = -(1 - D H(-P)) P 1 + (1 - D) f S with the undamaged Y (``damaged_stress``).
    ``Physics.yield_criterion = "drucker_prager"`` replaces the von Mises surface by the
    pressure-dependent strength of Collins et al. (2004), damage entering through Y(P, D).
@@ -22,7 +22,7 @@ pair is visited twice (once from each side). Per evaluation:
    * strain rate eps_i = sym(G_i C_i) and rotation rate R_i = antisym(G_i C_i),
      Eq. (9), C_i the inverse kernel moment matrix (``strain_rate_correction``, else
      C = 1), and Hooke's law, Eq. (8), dS/dt = 2 mu (eps - tr(eps)/3 1) [+ R S - S R]
-     (``sph.rheology.deviatoric_stress_rate``, Jaumann terms behind ``rotation``).
+     (``sph.fragmentation.rheology.deviatoric_stress_rate``, Jaumann terms behind ``rotation``).
 
    Eq. (9) of the paper weights the velocity differences by m_j / rho_i; we use
    the volume m_j / rho_j of Eq. (5) instead. The two agree for uniform density;
@@ -36,12 +36,12 @@ pair is visited twice (once from each side). Per evaluation:
    grad_i W_ij, with c, rho the pair means and h the symmetrised length; it also
    records max_j |mu_ij| for the Courant criterion.
 4. :func:`damage_derivative` (particle-local): d D^(1/3)/dt of Grady-Kipp fracture
-   (``sph.damage``).
+   (``sph.fragmentation.damage``).
 
 Gravity seam: no self-gravity in this phase (the paper neglects it for 10 km
 targets). Additional accelerations enter after step 3: the integrator calls
 ``add_acceleration(x, m, h, acc)`` of each object in its ``accelerations`` list
-(a gravity solver for larger targets would be one; see :mod:`sph.integrator`).
+(a gravity solver for larger targets would be one; see :mod:`sph.fragmentation.integrator`).
 """
 from __future__ import annotations
 
@@ -49,11 +49,11 @@ import math
 
 from numba import njit, prange
 
-from . import damage as dmg
-from .eos import ideal_gas, tillotson
-from .kernels import grad_factor
-from .materials import COHESION, MU, MU_D, MU_I, U_MELT, Y0, YOUNG
-from .rheology import (damaged_stress, deviatoric_stress_rate, drucker_prager_factor,
+import sph.fragmentation.damage as dmg
+from sph.fragmentation.eos import ideal_gas, tillotson
+from sph.fragmentation.kernels import grad_factor
+from sph.fragmentation.materials import COHESION, MU, MU_D, MU_I, U_MELT, Y0, YOUNG
+from sph.fragmentation.rheology import (damaged_stress, deviatoric_stress_rate, drucker_prager_factor,
                        drucker_prager_yield, von_mises_factor, yield_limited_stress,
                        yield_stress)
 
@@ -83,9 +83,9 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, damage_yield, 
     """EOS (P, cs), damaged total stress sigma (N, 6) and signal speed csig per particle.
 
     ``damage_yield`` False: sigma = -(1 - D H(-P)) P 1 + (1 - D) S (damage scales the stress,
-    ``sph.rheology.damaged_stress``); True: sigma = -(1 - D H(-P)) P 1 + S, S already limited
+    ``sph.fragmentation.rheology.damaged_stress``); True: sigma = -(1 - D H(-P)) P 1 + S, S already limited
     by the damaged yield stress (1 - D) Y in :func:`apply_yield`
-    (``sph.rheology.yield_limited_stress``).
+    (``sph.fragmentation.rheology.yield_limited_stress``).
     """
     mu = mat[MU]
     for i in prange(rho.shape[0]):
@@ -122,8 +122,8 @@ def particle_stress(rho, u, S, cbrt_D, mat, eos, gamma, strength, damage_yield, 
 
 @njit(cache=True)
 def _drucker_prager_limit(p, cbrt_D, u, mat, soften):
-    """Y(P, D) of sph.rheology.drucker_prager_yield with the material's constants, softened
-    towards melt by sph.rheology.yield_stress if ``soften``."""
+    """Y(P, D) of sph.fragmentation.rheology.drucker_prager_yield with the material's constants, softened
+    towards melt by sph.fragmentation.rheology.yield_stress if ``soften``."""
     d = cbrt_D * cbrt_D * cbrt_D
     y = drucker_prager_yield(p, d, mat[COHESION], mat[Y0], mat[MU_I], mat[MU_D])
     return yield_stress(y, u, mat[U_MELT], soften)
@@ -133,11 +133,11 @@ def _drucker_prager_limit(p, cbrt_D, u, mat, soften):
 def apply_yield(S, rho, u, cbrt_D, mat, soften, radial_return, damage_yield, criterion):
     """Plastic return S <- f S of every particle.
 
-    ``criterion`` YIELD_VON_MISES: the von Mises factor f (sph.rheology.von_mises_factor) with
+    ``criterion`` YIELD_VON_MISES: the von Mises factor f (sph.fragmentation.rheology.von_mises_factor) with
     the yield stress (1 - D) Y if ``damage_yield`` (damage weakens the material's strength, as
     in OpenSPH's von Mises rheology), otherwise Y (damage acts on the stress instead).
     YIELD_DRUCKER_PRAGER: the radial return onto sqrt(J2) <= Y(P, D) of Collins et al. (2004)
-    (sph.rheology.drucker_prager_yield) with the Tillotson pressure of the particle's state.
+    (sph.fragmentation.rheology.drucker_prager_yield) with the Tillotson pressure of the particle's state.
     ``soften`` scales either Y by max(1 - u/u_melt, 0).
     """
     Y = mat[Y0]
@@ -385,7 +385,7 @@ def pair_loop(x, v, m, rho, h, cs, u, P, S, sigma, offsets, index, mat, strength
 @njit(parallel=True, cache=True)
 def damage_derivative(sigma, cbrt_D, m, rho, h, cs, pid, flaw_offsets, flaw_thresholds,
                       n_act_max, mat, mode, floor, cg_which, radius_factor, dcbrt):
-    """d D^(1/3)/dt of every particle (sph.damage); updates the irreversible n_act_max.
+    """d D^(1/3)/dt of every particle (sph.fragmentation.damage); updates the irreversible n_act_max.
 
     ``pid`` maps the solver's (spatially sorted) particle order to the flaw rows.
     ``radius_factor``: R_s = radius_factor h, or the volume radius (3 m / 4 pi rho)^(1/3) if 0.
@@ -396,7 +396,7 @@ def damage_derivative(sigma, cbrt_D, m, rho, h, cs, pid, flaw_offsets, flaw_thre
         smax = 0.0
         for c in range(6):
             smax = max(smax, abs(sigma[i, c]))
-        # below ~1e-90 Pa the closed-form eigenvalue of sph.damage underflows (0/0);
+        # below ~1e-90 Pa the closed-form eigenvalue of sph.fragmentation.damage underflows (0/0);
         # such a stress is no tension at all
         eps = dmg.max_tensile_strain(sigma[i], E, d) if smax > TINY_STRESS else 0.0
         p = pid[i]
@@ -414,7 +414,7 @@ def damage_derivative(sigma, cbrt_D, m, rho, h, cs, pid, flaw_offsets, flaw_thre
 
 @njit(parallel=True, cache=True)
 def limit_damage(cbrt_D, pid, flaw_offsets, n_act_max, mode, floor):
-    """Clip D^(1/3) to [0, damage_max^(1/3)] after an update (sph.damage.limit_cbrt_damage)."""
+    """Clip D^(1/3) to [0, damage_max^(1/3)] after an update (sph.fragmentation.damage.limit_cbrt_damage)."""
     for i in prange(cbrt_D.shape[0]):
         p = pid[i]
         n_flaws = flaw_offsets[p + 1] - flaw_offsets[p]

@@ -31,8 +31,8 @@ import math
 
 import numpy as np
 
-from .config import IMPACTOR_PARTICLE_FLOOR
-from .state import IMPACTOR, TARGET, ParticleState
+from sph.fragmentation.config import IMPACTOR_PARTICLE_FLOOR
+from sph.fragmentation.state import IMPACTOR, TARGET, ParticleState
 
 _SQRT2 = math.sqrt(2.0)
 

@@ -24,7 +24,7 @@ omega = 1 + u / (u0 eta^2):
       P = [(u - u_iv) P_e + (u_cv - u) P_c] / (u_cv - u_iv)
 
 The cold expanded branch keeps the tension A mu + B mu^2 (an intact body carries it;
-damage removes it in :func:`sph.rheology.damaged_stress`).
+damage removes it in :func:`sph.fragmentation.rheology.damaged_stress`).
 
 Sound speed: the adiabatic c^2 = (dP/drho)_s = dP/drho|_u + (P / rho^2) dP/du|_rho,
 with the derivatives of each branch taken analytically (and of the interpolation
@@ -49,7 +49,7 @@ import math
 
 from numba import njit, prange
 
-from .materials import (CS_MIN, RHO0, TIL_A, TIL_ALPHA, TIL_B, TIL_BETA, TIL_a, TIL_b,
+from sph.fragmentation.materials import (CS_MIN, RHO0, TIL_A, TIL_ALPHA, TIL_B, TIL_BETA, TIL_a, TIL_b,
                         U0, U_CV, U_IV)
 
 # exp(-x) underflows to 0 for x > ~745; beyond this the expanded-state terms vanish.
@@ -120,7 +120,7 @@ def _expanded(rho, u, mat):
 def tillotson(rho, u, mat):
     r"""Tillotson pressure and sound speed: ``(P [Pa], cs [m/s])`` at (rho [kg/m^3], u [J/kg]).
 
-    ``mat`` is :meth:`sph.materials.Material.as_array`. Branches (module docstring):
+    ``mat`` is :meth:`sph.fragmentation.materials.Material.as_array`. Branches (module docstring):
     compressed / cold expanded if rho >= rho0 or u <= u_iv, expanded if u >= u_cv,
     else the linear interpolation in u. cs = sqrt(max(dP/drho|_u + P/rho^2 dP/du|_rho,
     mat[CS_MIN]^2)). Finite for every rho >= 0, u >= 0 up to rho ~ 1e150 kg/m^3 (where eta^2 overflows).

@@ -29,8 +29,8 @@ from pathlib import Path
 from breakups.inputs import read_text
 from fits.units import in_range, positive, to_si
 
-from .damage import damage_radius_factor
-from .materials import Material, basalt
+from sph.fragmentation.damage import damage_radius_factor
+from sph.fragmentation.materials import Material, basalt
 
 EOS_CHOICES = ("tillotson", "ideal_gas")
 YIELD_CRITERIA = ("von_mises", "drucker_prager")
@@ -77,11 +77,11 @@ class Scene:
     the impact angle from the surface normal, in [0, 90). ``n_impactor`` None gives
     the paper's resolution max(``impactor_min_particles``, N_target (d/D_pb)^3); both are at least
     :data:`IMPACTOR_PARTICLE_FLOOR`, and a projectile of fewer than
-    :data:`PAPER_IMPACTOR_PARTICLES` particles makes the run warn (:func:`sph.fragmentation.prepare`).
+    :data:`PAPER_IMPACTOR_PARTICLES` particles makes the run warn (:func:`sph.fragmentation.runner.prepare`).
     ``lattice``: "random" (default) turns the target's and the impactor's HCP lattices by
     rotations drawn from the run's seed; "aligned" keeps them on the axes
-    (:func:`sph.initial.lattice_rotations` says why). ``placement``: where the impactor starts
-    (:func:`sph.initial.impact_scene`): "line_of_centres" (default) at the contact distance
+    (:func:`sph.fragmentation.initial.lattice_rotations` says why). ``placement``: where the impactor starts
+    (:func:`sph.fragmentation.initial.impact_scene`): "line_of_centres" (default) at the contact distance
     along the line at phi, which adds about half a target lattice spacing times sin phi to the
     impact parameter; "impact_parameter" keeps b = (R + r) sin phi of Eqs. (18)-(19), which
     matters at grazing angles.
@@ -161,7 +161,7 @@ class Physics:
     undamaged Y, whose state does not reaccumulate into fragments (docs/fragments.md).
     ``yield_criterion``: "von_mises" (the paper's, default) or "drucker_prager", the
     pressure-dependent strength of intact and damaged rock of Collins et al. (2004)
-    (:func:`sph.rheology.drucker_prager_yield`, with the material's ``cohesion``,
+    (:func:`sph.fragmentation.rheology.drucker_prager_yield`, with the material's ``cohesion``,
     ``internal_friction`` and ``dry_friction``); it needs ``damaged_yield`` (damage enters
     through Y(P, D)) and always returns radially onto sqrt(J2) = Y.
     """
@@ -199,7 +199,7 @@ class Physics:
 class Numerics:
     r"""How the equations are solved.
 
-    Time step (see :mod:`sph.integrator`): dt = min over the enabled ``criteria`` of
+    Time step (see :mod:`sph.fragmentation.integrator`): dt = min over the enabled ``criteria`` of
 
     * Courant: ``courant`` * h_i / (c_i + 1.2 (alpha_AV c_i + beta_AV max_j |mu_ij|)),
       c_i the longitudinal signal speed (EOS sound speed with the shear term
@@ -223,7 +223,7 @@ class Numerics:
     ``av_conductivity``: alpha_u of Price's (2008) artificial conductivity (0 = off, as in
     the paper; for hydro tests with point explosions, see the Sedov test).
     ``rotation_terms``: the Jaumann terms of the objective stress rate (not in the paper's
-    Eq. 4; see :func:`sph.rheology.deviatoric_stress_rate`). ``strain_rate_correction``:
+    Eq. 4; see :func:`sph.fragmentation.rheology.deviatoric_stress_rate`). ``strain_rate_correction``:
     the strain rate and rotation of Eq. (9) multiplied by the inverse of the kernel
     moment matrix sum_j V_j (r_j - r_i) (x) grad W_ij (Bonet & Lok 1999; makes them exact
     for linear velocity fields, also at free surfaces). Damage: ``damage_rate_law``
@@ -237,9 +237,9 @@ class Numerics:
     (or its h grown) by skin h (0 = a new search at every evaluation).
     ``sum_only_undamaged``: the deviatoric stress couples only pairs of the same body whose
     particles both still carry shear stress (D < 1, not molten); pressure and viscosity act
-    between all pairs (OpenSPH's SUM_ONLY_UNDAMAGED; :func:`sph.equations.pair_loop`).
+    between all pairs (OpenSPH's SUM_ONLY_UNDAMAGED; :func:`sph.fragmentation.equations.pair_loop`).
     ``artificial_stress``: epsilon of Monaghan's (2000) artificial stress against the tensile
-    instability (0 = off, as in the paper; Gray et al. 2001 use 0.3; :mod:`sph.artificial_stress`).
+    instability (0 = off, as in the paper; Gray et al. 2001 use 0.3; :mod:`sph.fragmentation.artificial_stress`).
     """
 
     courant: float = 1.0

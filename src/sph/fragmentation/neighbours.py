@@ -266,7 +266,7 @@ class NeighbourSearch:
     ``find(x, h, order, sorted_keys, grid)`` takes the output of :func:`spatial_order`
     and returns ``(offsets, index)`` in the particles' own order. The search reads
     particles through ``order``, so arrays need not be physically sorted; the solver
-    sorts them between steps for memory locality (:meth:`sph.integrator.Solver`).
+    sorts them between steps for memory locality (:meth:`sph.fragmentation.integrator.Solver`).
     """
 
     def __init__(self, capacity: int = 96, extra_capacity: int = 8):

@@ -1,7 +1,7 @@
 r"""Diagnostics of an SPH state before the hand-off: where the impact energy went and whether
 the ejecta can reaccumulate (issue "fragments that reaccumulate", docs/fragments.md).
 
-Two views, both on a :class:`~sph.state.ParticleState` (ours, or a reference such as
+Two views, both on a :class:`~sph.fragmentation.state.ParticleState` (ours, or a reference such as
 OpenSPH's state of the same scene):
 
 * :func:`energy_partition`: the impact energy E_imp = m_imp v_imp^2 / 2 split into the
@@ -30,8 +30,8 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .handoff import G_SI, sphere_radius
-from .state import IMPACTOR, TARGET
+from sph.handoff.bodies import G_SI, sphere_radius
+from sph.fragmentation.state import IMPACTOR, TARGET
 
 
 def energy_partition(state, v_imp: float, G: float = G_SI) -> dict:
@@ -167,7 +167,7 @@ def binding_ratio(x, v, rho: float = 2700.0, bins=SEPARATION_BINS, n_sample: int
 
 
 def pairing(state, threshold: float = 0.5) -> dict:
-    """Particles clumped into pairs (the tensile instability, :mod:`sph.artificial_stress`).
+    """Particles clumped into pairs (the tensile instability, :mod:`sph.fragmentation.artificial_stress`).
 
     A particle is paired when its nearest neighbour is closer than ``threshold`` times its
     lattice spacing a_i = (sqrt(2) m_i / rho_i)^(1/3) (the HCP spacing of its volume: a perfect
