@@ -95,7 +95,7 @@ def cmd_rate(args):
 
 
 def cmd_fastmath(args):
-    from sph import equations as eq
+    from sph.fragmentation import equations as eq
 
     plain = numba.njit(parallel=True, error_model="numpy")(eq.pair_loop.py_func)
     s = impact_solver(args.sizes[0] if args.sizes else 100_000)

@@ -220,26 +220,26 @@ def _one(run, seed):
 BASE = _config(_power_law(-2.5, 1e10), t_end="50 Myr")
 
 BAD = [  # (where, key, value, the parameter and range the message must name)
-    ("grid", "d_min", 0, r"grid\.d_min must be > 0 km"),
-    ("grid", "d_min", -1.0, r"grid\.d_min must be > 0 km"),
-    ("grid", "d_min", float("nan"), r"grid\.d_min must be > 0 km"),
+    ("grid", "d_min", 0, r"grid\.d_min must be finite and > 0 km"),
+    ("grid", "d_min", -1.0, r"grid\.d_min must be finite and > 0 km"),
+    ("grid", "d_min", float("nan"), r"grid\.d_min must be finite and > 0 km"),
     ("grid", "d_max", "0.5 m", r"grid\.d_max must be > grid\.d_min = 0\.001 km"),
     ("grid", "mass_ratio", 0.5, r"grid\.mass_ratio must be in \(1, 100\]"),
     ("grid", "mass_ratio", "two", r"grid\.mass_ratio must be a number in \(1, 100\]"),
     ("grid", "n_bins", 10.5, r"grid\.n_bins must be an integer in \[3, 100000\]"),
-    ("grid", "bins", 3, r"unknown key\(s\) \['bins'\] in \[grid\]; allowed: \["),
+    ("grid", "bins", 3, r"unknown key\(s\) bins in \[grid\] \(allowed"),
     ("", "grid", 5, r"\[grid\] must be a table"),
-    ("", "colisions", {"p_i": 1}, r"unknown key\(s\) \['colisions'\] in the config \(top level\); allowed"),
-    ("population", "density", 0, r"population 'belt'\.density must be > 0 kg/m3"),
-    ("population", "density", float("nan"), r"population 'belt'\.density must be > 0 kg/m3"),
-    ("population", "densty", 2500, r"unknown key\(s\) \['densty'\] in population 'belt'; allowed"),
+    ("", "colisions", {"p_i": 1}, r"unknown key\(s\) colisions in the config \(top level\) \(allowed"),
+    ("population", "density", 0, r"population 'belt'\.density must be finite and > 0 kg/m3"),
+    ("population", "density", float("nan"), r"population 'belt'\.density must be finite and > 0 kg/m3"),
+    ("population", "densty", 2500, r"unknown key\(s\) densty in population 'belt' \(allowed"),
     ("power_law", "slope", 0.5, r"population 'belt'\.initial\.power_law\.slope must be < 0"),
     ("power_law", "slope", float("nan"), r"population 'belt'\.initial\.power_law\.slope must be < 0"),
     ("power_law", "number_at", -1e10, r"population 'belt'\.initial\.power_law\.number_at must be > 0"),
     ("power_law", "number_at", 0, r"population 'belt'\.initial\.power_law\.number_at must be > 0"),
     ("power_law", "number_at", None, r"power_law needs slope \(cumulative, < 0\) and number_at"),
-    ("power_law", "d_max", 0, r"population 'belt'\.initial\.power_law\.d_max must be > 0 km"),
-    ("initial", "slope", -3, r"unknown key\(s\) \['slope'\] in population 'belt'\.initial; allowed"),
+    ("power_law", "d_max", 0, r"population 'belt'\.initial\.power_law\.d_max must be finite and > 0 km"),
+    ("initial", "slope", -3, r"unknown key\(s\) slope in population 'belt'\.initial \(allowed"),
     ("initial", "number", [1.0] * 45 + [-1.0], r"population 'belt'\.initial\.number must be >= 0 in every bin"),
     ("initial", "number", [1.0] * 45 + [float("nan")], r"initial\.number must hold finite numbers >= 0, got nan at"),
     ("initial", "number", [1.0, 2.0], r"initial\.number must hold 46 values \(one per bin\), got 2"),
@@ -249,9 +249,9 @@ BAD = [  # (where, key, value, the parameter and range the message must name)
     ("collisions", "p_i", -2.86e-18, r"collisions\.p_i must be >= 0 km-2 yr-1"),
     ("collisions", "p_i", "nan km-2 yr-1", r"collisions\.p_i must be >= 0 km-2 yr-1"),
     ("collisions", "p_i", "2.86e-18 km/s", r"collisions\.p_i must be convertible to km-2 yr-1"),
-    ("collisions", "v_imp", 0, r"collisions\.v_imp must be > 0 km/s"),
+    ("collisions", "v_imp", 0, r"collisions\.v_imp must be finite and > 0 km/s"),
     ("run", "t_end", "-1 Gyr", r"run\.t_end must be later than run\.t_start = 0 yr"),
-    ("run", "output_every", 0, r"run\.output_every must be > 0 yr"),
+    ("run", "output_every", 0, r"run\.output_every must be finite and > 0 yr"),
     ("run", "seeds", [-1], r"run\.seeds must be a non-empty list of integers >= 0"),
     ("numerics", "max_loss_fraction", 1.5, r"numerics\.max_loss_fraction must be in \(0, 1\)"),
     ("numerics", "dt_min", "20 Myr", r"numerics\.dt_min must be <= numerics\.dt_max = 1e\+07 yr"),
@@ -337,7 +337,7 @@ def test_cli_prints_one_line_for_a_bad_config_and_for_a_run_that_stops(tmp_path,
     _write(_bad("grid", "d_min", -1.0), bad)
     assert main(["evolve", str(bad), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "\n" not in err and str(bad) in err and "grid.d_min must be > 0 km" in err
+    assert "\n" not in err and str(bad) in err and "grid.d_min must be finite and > 0 km" in err
     stop = tmp_path / "stop.toml"
     _write(_config(_power_law(-2.5, 1e10), t_end="50 Myr", numerics={"max_steps": 5}), stop)
     assert main(["evolve", str(stop), "--no-progress", "--output", str(tmp_path / "stop.h5")]) == 2

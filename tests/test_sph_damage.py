@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from sph import damage as dm
+from sph.fragmentation import damage as dm
 from sph.fragmentation.damage import (active_flaws, crack_speed, damage_max, damage_radius, damage_rate,
                         limit_cbrt_damage, max_principal, max_tensile_strain, sample_flaws)
 from sph.fragmentation.materials import C_LONG, TIL_A, TIL_B, U_MELT, Y0, YOUNG, basalt

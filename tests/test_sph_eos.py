@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from sph import materials as M
+from sph.fragmentation import materials as M
 from sph.fragmentation.eos import compute_pressure, ideal_gas, tillotson
 
 MAT = M.basalt().as_array()

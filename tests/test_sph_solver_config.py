@@ -40,7 +40,7 @@ def test_projectile_from_energy_ratio():
 @pytest.mark.parametrize("make, match", [
     (lambda: Scene(d_proj=1e3, phi=90.0), r"scene.phi must be in \[0, 90\)"),
     (lambda: Scene(d_proj=1e3, phi=-1.0), r"scene.phi"),
-    (lambda: Scene(d_proj=-5.0), r"scene.d_proj must be finite and > 0"),
+    (lambda: Scene(d_proj=-5.0), r"scene.d_proj must be > 0 \[m\], got -5"),
     (lambda: Scene(d_proj=1e3, D_pb=0.0), r"scene.D_pb"),
     (lambda: Scene(d_proj=1e3, n_target=0), r"scene.n_target must be an integer >= 1"),
     (lambda: Scene(d_proj=1e3, q_ratio=1.0), r"exactly one of d_proj"),
@@ -51,8 +51,8 @@ def test_projectile_from_energy_ratio():
     (lambda: Numerics(damage_rate_law="fast"), r"numerics.damage_rate_law must be one of"),
     (lambda: Physics(strength=False), r"physics.fracture needs physics.strength"),
     (lambda: FragmentationConfig(output_times=(20.0,)), r"output_times must lie in \(0, t_handoff"),
-    (lambda: FragmentationConfig.from_toml("[scene]\nd_proj = 1.0\nsize = 3\n"), r"unknown parameter\(s\) in \[scene\]: size"),
-    (lambda: FragmentationConfig.from_toml("[material]\ndensity = 2700.0\n"), r"material is missing parameter"),
+    (lambda: FragmentationConfig.from_toml("[scene]\nd_proj = 1.0\nsize = 3\n"), r"<text>: unknown key\(s\) size in \[scene\]"),
+    (lambda: FragmentationConfig.from_toml("[material]\ndensity = 2700.0\n"), r"\[material\] is missing key\(s\): bulk_modulus"),
 ])
 def test_bad_input_names_the_parameter(make, match):
     with pytest.raises(ValueError, match=match):

@@ -30,7 +30,10 @@ def test_linear_momentum_is_conserved_to_round_off(default_run):
     assert default_run.step_count > 100
     # pair forces are antisymmetric (symmetrised h): only round-off remains
     assert np.abs(p - p[0]).max() < 1e-13 * p0
-    np.testing.assert_allclose(H["mass"], H["mass"][0], rtol=1e-15)
+    # the masses never change; their sum, taken in the solver's spatial order, moves only by the
+    # round-off of summing N terms in another order (measured 6.4e-15 at N = 1925; bound N eps)
+    n = default_run.state().m.size
+    np.testing.assert_allclose(H["mass"], H["mass"][0], rtol=n * np.finfo(float).eps)
 
 
 def test_energy_error_is_small_and_shrinks_with_the_step(default_run):

@@ -102,9 +102,9 @@ def test_grid_file_and_its_errors(tmp_path):
             SweepGrid.from_toml(p, **kw)
         assert str(p) in str(exc.value) and "\n" not in str(exc.value)
 
-    err(TINY.replace("phi = [30, 45]", "phi = [30, 45]\nspeed = [3]"), r"unknown key \[grid\] speed")
-    err(TINY.replace("seed = 1", "seed = 1\nn_particles = 9"), r"unknown key \[run\] n_particles")
-    err(TINY + "\n[extra]\na = 1\n", "unknown key extra")
+    err(TINY.replace("phi = [30, 45]", "phi = [30, 45]\nspeed = [3]"), r"unknown key\(s\) speed in \[grid\]")
+    err(TINY.replace("seed = 1", "seed = 1\nn_particles = 9"), r"unknown key\(s\) n_particles in \[run\]")
+    err(TINY + "\n[extra]\na = 1\n", r"unknown key\(s\) extra in the grid file")
     err(TINY.replace("d_proj = [2.0, 1.5]", "d_proj = [2.0]\nq_ratio = [1]"), "exactly one of d_proj")
     err(TINY.replace("phi = [30, 45]", "phi = [30, 90]"), r"phi must be in \[0, 90\)")
     err(TINY.replace("v_imp = [5]", "v_imp = [5, 5]"), "v_imp must not repeat")

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from breakups.inputs import read_text
+from breakups.settings import check_integer, check_keys, quantity  # noqa: F401  (quantity: public here too)
+from fits.units import positive
 from collisional import boulder
 from collisional.bins import Grid
 from collisional.evolution import YEAR, ModelSpec, Numerics, TailSpec
@@ -35,53 +37,12 @@ _SECTIONS = {"run", "grid", "numerics", "tail", "fragments", "collisions", "brea
              "transport", "plot"}
 
 
-def quantity(value, unit: str, name: str) -> float:
-    """``value`` in ``unit``: a number (already in ``unit``) or a string with a unit."""
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a number or a string with a unit, got {value!r}")
-    if isinstance(value, (int, float)):
-        return float(value)
-    if isinstance(value, str):
-        from astropy import units as u
-        try:
-            q = u.Quantity(value)
-        except Exception as exc:
-            raise ValueError(f"{name}: cannot read {value!r} as a quantity ({exc})") from None
-        try:
-            return float(q.to_value(unit))
-        except Exception:
-            raise ValueError(f"{name} must be convertible to {unit}, got {value!r}") from None
-    raise ValueError(f"{name} must be a number (in {unit}) or a string with a unit, got {value!r}")
-
-
-def _positive(value, unit, name):
-    v = quantity(value, unit, name)
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be > 0 {unit}, got {value!r}")
-    return v
-
-
 def _num(value, name: str, allowed: str) -> float:
-    """A TOML number (not a bool) as a float; ``allowed`` (e.g. "in (0, 1)") goes into the error."""
+    """A TOML number (not a bool) as a float; ``allowed`` (e.g. "in (0, 1)", checked where the value
+    is used) goes into the error."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{name} must be a number {allowed}, got {value!r}")
     return float(value)
-
-
-def _int(value, name: str, low: int, high: int | None = None) -> int:
-    """A TOML integer in [low, high] (high None: no upper limit)."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < low or (high is not None and value > high):
-        allowed = f"in [{low}, {high}]" if high is not None else f">= {low}"
-        raise ValueError(f"{name} must be an integer {allowed}, got {value!r}")
-    return value
-
-
-def _check_keys(table: dict, allowed: set, where: str):
-    if not isinstance(table, dict):
-        raise ValueError(f"{where} must be a table (key = value pairs), got {table!r}")
-    extra = set(table) - allowed
-    if extra:
-        raise ValueError(f"unknown key(s) {sorted(extra)} in {where}; allowed: {sorted(allowed)}")
 
 
 @dataclass
@@ -155,11 +116,11 @@ class _Paths:
 
 
 def _build(raw: dict, base: Path) -> RunConfig:
-    _check_keys(raw, _SECTIONS, "the config (top level)")
+    check_keys(raw, _SECTIONS, "the config (top level)")
     path = _Paths(base)
     source = copy.deepcopy(raw)
     run = raw.get("run", {})
-    _check_keys(run, {"t_start", "t_end", "output_every", "output_times", "seed", "seeds", "n_seeds", "output",
+    check_keys(run, {"t_start", "t_end", "output_every", "output_times", "seed", "seeds", "n_seeds", "output",
                       "scatter_diameters_km"}, "[run]")
     if "t_end" not in run:
         raise ValueError("[run] needs t_end (e.g. t_end = \"1.4 Gyr\"; a number is in years)")
@@ -170,13 +131,13 @@ def _build(raw: dict, base: Path) -> RunConfig:
     if "output_times" in run:
         outs = np.array([quantity(v, "yr", "run.output_times") * YEAR for v in run["output_times"]])
     elif "output_every" in run:
-        every = _positive(run["output_every"], "yr", "run.output_every") * YEAR
+        every = positive(run["output_every"], "yr", "run.output_every") * YEAR
         outs = t_start + every * np.arange(1, int(np.floor((t_end - t_start) / every * (1 + 1e-12))) + 1)
     else:
         outs = np.linspace(t_start, t_end, 11)[1:]
     seeds = _seeds(run)
     output = None if run.get("output") in (None, "") else path(run["output"], "run.output", must_exist=False)
-    scatter_d = np.array([_positive(d, "km", "run.scatter_diameters_km") for d in
+    scatter_d = np.array([positive(d, "km", "run.scatter_diameters_km") for d in
                           run.get("scatter_diameters_km", [1.0, 10.0, 100.0])]) * 1e3
 
     pops_raw = raw.get("population", [])
@@ -196,17 +157,17 @@ def _build(raw: dict, base: Path) -> RunConfig:
     tail = _tail(raw.get("tail", {}))
     frag, small_slope, tail_norm, tail_turn, sample, tabulate = _fragments(raw.get("fragments", {}))
     br = raw.get("breakups", {})
-    _check_keys(br, {"d_min", "max_lr_fraction"}, "[breakups]")
+    check_keys(br, {"d_min", "max_lr_fraction"}, "[breakups]")
     spec = ModelSpec(grid=grid, populations=populations, p_i=p_i, v_imp=v_imp, fragmentation=frag,
                      t_end=t_end, output_times=outs, t_start=t_start, numerics=numerics, tail=tail,
                      transport=transport, small_slope=small_slope, tail_normalisation=tail_norm,
                      tail_turnover=tail_turn,
                      sample_relation=sample, tabulate_relation=tabulate,
-                     breakup_d_min=_positive(br.get("d_min", 100.0), "km", "breakups.d_min") * 1e3,
+                     breakup_d_min=positive(br.get("d_min", 100.0), "km", "breakups.d_min") * 1e3,
                      breakup_max_lr=_num(br.get("max_lr_fraction", 0.5), "breakups.max_lr_fraction", "in (0, 1]"))
     spec.validate()
     plot = raw.get("plot", {})
-    _check_keys(plot, {"file", "times", "population", "populations"}, "[plot]")
+    check_keys(plot, {"file", "times", "population", "populations"}, "[plot]")
     if "file" in plot:
         plot = dict(plot, file=str(path(plot["file"], "plot.file", must_exist=False)))
     return RunConfig(spec, seeds, output, scatter_d, _resolved(source, path), base, plot)
@@ -247,22 +208,22 @@ def _seeds(run: dict) -> list:
 
 
 def _grid(g: dict, pops_raw: list, path) -> Grid:
-    _check_keys(g, {"d_min", "d_max", "mass_ratio", "n_bins", "boulder_ib", "index"}, "[grid]")
+    check_keys(g, {"d_min", "d_max", "mass_ratio", "n_bins", "boulder_ib", "index"}, "[grid]")
     if "boulder_ib" in g:
         bins = boulder.read_ib(path(g["boulder_ib"], "grid.boulder_ib"))
-        i = _int(g.get("index", 1), "grid.index", 1) - 1
+        i = check_integer(g.get("index", 1), "grid.index", 1) - 1
         if not 0 <= i < len(bins):
             raise ValueError(f"grid.index must be in [1, {len(bins)}], got {i + 1}")
         return Grid(bins[i].diameter)
     if g:
-        d_min = _positive(g.get("d_min", "1 m"), "km", "grid.d_min") * 1e3
-        d_max = None if "d_max" not in g else _positive(g["d_max"], "km", "grid.d_max") * 1e3
+        d_min = positive(g.get("d_min", "1 m"), "km", "grid.d_min") * 1e3
+        d_max = None if "d_max" not in g else positive(g["d_max"], "km", "grid.d_max") * 1e3
         if d_max is not None and not d_max > d_min:
             raise ValueError(f"grid.d_max must be > grid.d_min = {d_min / 1e3:g} km, got {g['d_max']!r}")
         ratio = None if "mass_ratio" not in g else _num(g["mass_ratio"], "grid.mass_ratio", "in (1, 100]")
         if ratio is not None and not 1.0 < ratio <= 100.0:
             raise ValueError(f"grid.mass_ratio must be in (1, 100], got {g['mass_ratio']!r}")
-        n_bins = None if "n_bins" not in g else _int(g["n_bins"], "grid.n_bins", 3, 100000)
+        n_bins = None if "n_bins" not in g else check_integer(g["n_bins"], "grid.n_bins", 3, 100000)
         if (d_max is None and n_bins is None) or (ratio is None and (n_bins is None or d_max is None)):
             raise ValueError("[grid] needs d_min with mass_ratio and d_max (or n_bins), or n_bins with d_max")
         return Grid.logarithmic(d_min, d_max, mass_ratio=ratio, n_bins=n_bins)
@@ -271,7 +232,7 @@ def _grid(g: dict, pops_raw: list, path) -> Grid:
         ini = p.get("initial", {})
         if "boulder_ib" in ini:
             bins = boulder.read_ib(path(ini["boulder_ib"], "initial.boulder_ib"))
-            i = _int(ini.get("index", 1), "initial.index", 1, len(bins)) - 1
+            i = check_integer(ini.get("index", 1), "initial.index", 1, len(bins)) - 1
             return Grid(bins[i].diameter)
         if "boulder_sfd" in ini:
             return Grid(boulder.read_sfd_edited(path(ini["boulder_sfd"], "initial.boulder_sfd")).diameter)
@@ -289,25 +250,25 @@ def _qstar(q, name, index, path):
     if not isinstance(q, dict):
         raise ValueError(f"{where} must be a law name or a table, got {q!r}")
     if "boulder_phys_par" in q:
-        _check_keys(q, {"boulder_phys_par", "index"}, where)
+        check_keys(q, {"boulder_phys_par", "index"}, where)
         rows = boulder.read_phys_par(path(q["boulder_phys_par"], f"{where}.boulder_phys_par"))
-        i = _int(q.get("index", index + 1), f"{where}.index", 1) - 1
+        i = check_integer(q.get("index", index + 1), f"{where}.index", 1) - 1
         if not 0 <= i < len(rows):
             raise ValueError(f"{where}.index must be in [1, {len(rows)}], got {i + 1}")
         return rows[i].qstar, rows[i].density
     if "law" in q:
         return _qstar(q["law"], name, index, path)
     if "constant" in q:
-        _check_keys(q, {"constant"}, where)
-        return ConstantQStar(_positive(q["constant"], "J/kg", f"{where}.constant")), None
+        check_keys(q, {"constant"}, where)
+        return ConstantQStar(positive(q["constant"], "J/kg", f"{where}.constant")), None
     if "s" in q:
-        _check_keys(q, {"q_ref", "d_ref", "s"}, where)
-        return PowerLawQStar(_positive(q.get("q_ref", 1e3), "J/kg", f"{where}.q_ref"),
-                             _positive(q.get("d_ref", 1.0), "km", f"{where}.d_ref") * 1e3,
+        check_keys(q, {"q_ref", "d_ref", "s"}, where)
+        return PowerLawQStar(positive(q.get("q_ref", 1e3), "J/kg", f"{where}.q_ref"),
+                             positive(q.get("d_ref", 1.0), "km", f"{where}.d_ref") * 1e3,
                              _num(q["s"], f"{where}.s", "(the exponent)")), None
     if "Q0" in q:
         import fits
-        _check_keys(q, {"Q0", "a", "B", "b", "rho", "divisor"}, where)
+        check_keys(q, {"Q0", "a", "B", "b", "rho", "divisor"}, where)
         return fits.QDStarLaw(float(q["Q0"]), float(q["a"]), float(q["B"]), float(q["b"]), float(q["rho"]),
                               float(q.get("divisor", 1.0)), name=f"{name} (config)"), None
     raise ValueError(f"{where}: give a law name, boulder_phys_par, constant, (q_ref, d_ref, s) or "
@@ -317,12 +278,12 @@ def _qstar(q, name, index, path):
 def _population(p: dict, index: int, grid: Grid, path) -> Population:
     name = p["name"]
     where = f"population {name!r}"
-    _check_keys(p, {"name", "density", "qstar", "initial", "decay", "population_decay", "observed"}, where)
+    check_keys(p, {"name", "density", "qstar", "initial", "decay", "population_decay", "observed"}, where)
     if "qstar" not in p:
         raise ValueError(f"{where} needs qstar (e.g. qstar = \"benz_asphaug_1999\")")
     law, rho_file = _qstar(p["qstar"], name, index, path)
     if "density" in p:
-        rho = _positive(p["density"], "kg/m3", f"{where}.density")
+        rho = positive(p["density"], "kg/m3", f"{where}.density")
     elif rho_file is not None:
         rho = rho_file
     else:
@@ -332,7 +293,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
     extrapolate = False
     if "decay" in p:
         d = p["decay"]
-        _check_keys(d, {"table", "boulder_yarko", "index", "extrapolate", "interpolation"}, f"{where}.decay")
+        check_keys(d, {"table", "boulder_yarko", "index", "extrapolate", "interpolation"}, f"{where}.decay")
         extrapolate = bool(d.get("extrapolate", False))
         interp = d.get("interpolation", "log")
         if interp not in boulder.DECAY_INTERPOLATIONS:
@@ -342,7 +303,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
             decay = boulder.read_decay_table(path(d["table"], f"{where}.decay.table"), interp)
         elif "boulder_yarko" in d:
             listed = boulder.read_yarko_list(path(d["boulder_yarko"], f"{where}.decay.boulder_yarko"))
-            i = _int(d.get("index", index + 1), f"{where}.decay.index", 1) - 1
+            i = check_integer(d.get("index", index + 1), f"{where}.decay.index", 1) - 1
             if not 0 <= i < len(listed):
                 raise ValueError(f"{where}.decay.index must be in [1, {len(listed)}]")
             f = listed[i]
@@ -356,9 +317,9 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
     pop_decay = None
     if "population_decay" in p:
         d = p["population_decay"]
-        _check_keys(d, {"boulder_pop_decay", "column"}, f"{where}.population_decay")
+        check_keys(d, {"boulder_pop_decay", "column"}, f"{where}.population_decay")
         table = boulder.read_pop_decay(path(d["boulder_pop_decay"], f"{where}.population_decay"))
-        col = _int(d.get("column", index + 1), f"{where}.population_decay.column", 1) - 1
+        col = check_integer(d.get("column", index + 1), f"{where}.population_decay.column", 1) - 1
         if not 0 <= col < table.factor.shape[1]:
             raise ValueError(f"{where}.population_decay.column must be in [1, {table.factor.shape[1]}]")
         pop_decay = functools.partial(table.fraction_removed, col)     # picklable, for --jobs
@@ -367,7 +328,7 @@ def _population(p: dict, index: int, grid: Grid, path) -> Population:
         o = p["observed"]
         if isinstance(o, str):
             o = {"path": o}
-        _check_keys(o, {"path", "log10"}, f"{where}.observed")
+        check_keys(o, {"path", "log10"}, f"{where}.observed")
         import fits
         observed = fits.read_cumulative_sfd(path(o["path"], f"{where}.observed"), log10=bool(o.get("log10", False)))
     return Population(name, rho, law, N, M, decay=decay, decay_extrapolate=extrapolate,
@@ -380,21 +341,21 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
                          "or diameters + number)")
     w = f"{where}.initial"
     if "boulder_ib" in ini:
-        _check_keys(ini, {"boulder_ib", "index"}, w)
+        check_keys(ini, {"boulder_ib", "index"}, w)
         bins = boulder.read_ib(path(ini["boulder_ib"], f"{w}.boulder_ib"))
-        i = _int(ini.get("index", index + 1), f"{w}.index", 1) - 1
+        i = check_integer(ini.get("index", index + 1), f"{w}.index", 1) - 1
         if not 0 <= i < len(bins):
             raise ValueError(f"{w}.index must be in [1, {len(bins)}], got {i + 1}")
         b = bins[i]
         return initial_from_bins(grid, rho, b.diameter, b.number, b.bin_mass)
     if "boulder_sfd" in ini:
-        _check_keys(ini, {"boulder_sfd"}, w)
+        check_keys(ini, {"boulder_sfd"}, w)
         s = boulder.read_sfd_edited(path(ini["boulder_sfd"], f"{w}.boulder_sfd"))
         return initial_from_bins(grid, rho, s.diameter, s.number)
     if "cumulative" in ini:
-        _check_keys(ini, {"cumulative", "log10", "unit", "scale"}, w)
+        check_keys(ini, {"cumulative", "log10", "unit", "scale"}, w)
         import fits
-        unit = _positive(ini.get("unit", 1.0), "km", f"{w}.unit") * 1e3
+        unit = positive(ini.get("unit", 1.0), "km", f"{w}.unit") * 1e3
         sfd = fits.read_cumulative_sfd(path(ini["cumulative"], f"{w}.cumulative"),
                                        log10=bool(ini.get("log10", False)), unit=unit)
         if "scale" in ini:
@@ -404,10 +365,10 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
             sfd = sfd.scaled(scale)
         return initial_from_cumulative(grid, rho, sfd)
     if "power_law" in ini:
-        _check_keys(ini, {"power_law"}, w)
+        check_keys(ini, {"power_law"}, w)
         pl = ini["power_law"]
         w = f"{w}.power_law"
-        _check_keys(pl, {"slope", "number_at", "diameter_at", "d_max"}, w)
+        check_keys(pl, {"slope", "number_at", "diameter_at", "d_max"}, w)
         if "slope" not in pl or "number_at" not in pl:
             raise ValueError(f"{w} needs slope (cumulative, < 0) and number_at (bodies >= diameter_at, > 0)")
         slope = _num(pl["slope"], f"{w}.slope", "< 0")
@@ -417,10 +378,10 @@ def _initial(ini, grid: Grid, rho: float, where: str, index: int, path):
         if not (np.isfinite(number_at) and number_at > 0):
             raise ValueError(f"{w}.number_at must be > 0, got {pl['number_at']!r}")
         return initial_power_law(grid, rho, slope=slope, number_at=number_at,
-                                 diameter_at=_positive(pl.get("diameter_at", 1.0), "km", f"{w}.diameter_at") * 1e3,
-                                 d_max=None if "d_max" not in pl else _positive(pl["d_max"], "km", f"{w}.d_max") * 1e3)
+                                 diameter_at=positive(pl.get("diameter_at", 1.0), "km", f"{w}.diameter_at") * 1e3,
+                                 d_max=None if "d_max" not in pl else positive(pl["d_max"], "km", f"{w}.d_max") * 1e3)
     if "number" in ini:
-        _check_keys(ini, {"number", "diameters_km", "mass_kg"}, w)
+        check_keys(ini, {"number", "diameters_km", "mass_kg"}, w)
         d = _array(ini["diameters_km"], f"{w}.diameters_km", "> 0 km") * 1e3 if "diameters_km" in ini else grid.centers
         if "diameters_km" in ini and not (np.all(d > 0) and d.size >= 2):
             raise ValueError(f"{w}.diameters_km must hold at least two diameters > 0 km")
@@ -461,13 +422,13 @@ def _collisions(c: dict, names: list, path):
     n = len(names)
     p_i = np.full((n, n), DEFAULT_P_I)
     v = np.full((n, n), DEFAULT_V_IMP)
-    _check_keys(c, {"boulder_collprob", "pair", "p_i", "v_imp"}, "[collisions]")
+    check_keys(c, {"boulder_collprob", "pair", "p_i", "v_imp"}, "[collisions]")
     if "p_i" in c:
         p_i[:] = quantity(c["p_i"], "km-2 yr-1", "collisions.p_i")
         if not (np.isfinite(p_i).all() and (p_i >= 0).all()):
             raise ValueError(f"collisions.p_i must be >= 0 km-2 yr-1 (0 switches collisions off), got {c['p_i']!r}")
     if "v_imp" in c:
-        v[:] = _positive(c["v_imp"], "km/s", "collisions.v_imp")
+        v[:] = positive(c["v_imp"], "km/s", "collisions.v_imp")
     if "boulder_collprob" in c:
         m = boulder.read_collprob(path(c["boulder_collprob"], "collisions.boulder_collprob"))
         k = m.p_i.shape[0]
@@ -476,7 +437,7 @@ def _collisions(c: dict, names: list, path):
         p_i = m.p_i[:n, :n] * 1e6 * YEAR          # back to km^-2 yr^-1 here, SI below
         v = m.v_imp[:n, :n] / 1e3
     for pr in c.get("pair", []):
-        _check_keys(pr, {"projectile", "target", "p_i", "v_imp", "symmetric"}, "[[collisions.pair]]")
+        check_keys(pr, {"projectile", "target", "p_i", "v_imp", "symmetric"}, "[[collisions.pair]]")
         try:
             i, j = names.index(pr["projectile"]), names.index(pr["target"])
         except (KeyError, ValueError):
@@ -484,7 +445,7 @@ def _collisions(c: dict, names: list, path):
         pij = quantity(pr.get("p_i", p_i[i, j]), "km-2 yr-1", "collisions.pair.p_i")
         if not (np.isfinite(pij) and pij >= 0):
             raise ValueError(f"collisions.pair.p_i must be >= 0 km-2 yr-1 (0 switches the pair off), got {pr['p_i']!r}")
-        vij = _positive(pr.get("v_imp", v[i, j]), "km/s", "collisions.pair.v_imp")
+        vij = positive(pr.get("v_imp", v[i, j]), "km/s", "collisions.pair.v_imp")
         p_i[i, j], v[i, j] = pij, vij
         if pr.get("symmetric", True):
             p_i[j, i], v[j, i] = pij, vij
@@ -506,12 +467,12 @@ def _transport(t, names, path):
 
 
 def _numerics(d: dict) -> Numerics:
-    _check_keys(d, {"dt_max", "dt_initial", "dt_min", "dt_growth", "max_loss_fraction", "target_loss_fraction",
+    check_keys(d, {"dt_max", "dt_initial", "dt_min", "dt_growth", "max_loss_fraction", "target_loss_fraction",
                     "min_events", "max_courant", "rounding", "max_steps", "threads"}, "[numerics]")
     num = Numerics()
     for k in ("dt_max", "dt_initial", "dt_min"):
         if k in d:
-            setattr(num, k, _positive(d[k], "yr", f"numerics.{k}") * YEAR)
+            setattr(num, k, positive(d[k], "yr", f"numerics.{k}") * YEAR)
     allowed = {"dt_growth": "in [1, 10]", "max_loss_fraction": "in (0, 1)", "target_loss_fraction":
                "in (0, max_loss_fraction]", "min_events": ">= 0", "max_courant": "in (0, 1]"}
     for k, a in allowed.items():
@@ -520,15 +481,15 @@ def _numerics(d: dict) -> Numerics:
     if "rounding" in d:
         num.rounding = d["rounding"]
     if "max_steps" in d:
-        num.max_steps = _int(d["max_steps"], "numerics.max_steps", 1)
+        num.max_steps = check_integer(d["max_steps"], "numerics.max_steps", 1)
     if "threads" in d:
-        num.threads = _int(d["threads"], "numerics.threads", 0)
+        num.threads = check_integer(d["threads"], "numerics.threads", 0)
     num.validate()
     return num
 
 
 def _tail(d: dict) -> TailSpec:
-    _check_keys(d, {"enabled", "mass_ratio", "q_star", "safety", "fit_decades", "max_bins", "slope_range",
+    check_keys(d, {"enabled", "mass_ratio", "q_star", "safety", "fit_decades", "max_bins", "slope_range",
                     "skip_mass_adding"}, "[tail]")
     t = TailSpec()
     if "enabled" in d:
@@ -539,9 +500,9 @@ def _tail(d: dict) -> TailSpec:
         if k in d:
             setattr(t, k, _num(d[k], f"tail.{k}", a))
     if "q_star" in d and d["q_star"] != "law":
-        t.q_star = _positive(d["q_star"], "J/kg", "tail.q_star")
+        t.q_star = positive(d["q_star"], "J/kg", "tail.q_star")
     if "max_bins" in d:
-        t.max_bins = _int(d["max_bins"], "tail.max_bins", 0, 200)
+        t.max_bins = check_integer(d["max_bins"], "tail.max_bins", 0, 200)
     if "slope_range" in d:
         t.slope_range = tuple(float(x) for x in _array(d["slope_range"], "tail.slope_range",
                                                         "(low, high), -10 <= low < high < 0", size=2))
@@ -550,23 +511,23 @@ def _tail(d: dict) -> TailSpec:
 
 
 def _fragments(d: dict):
-    _check_keys(d, {"relation", "blend", "energy", "impact_angle", "relation_speed", "small_slope",
+    check_keys(d, {"relation", "blend", "energy", "impact_angle", "relation_speed", "small_slope",
                     "tail_normalisation", "tail_turnover", "sample_coefficients", "tabulate"}, "[fragments]")
     if "blend" in d:
         b = d["blend"]
-        _check_keys(b, {"small", "large", "d_small", "d_large"}, "fragments.blend")
+        check_keys(b, {"small", "large", "d_small", "d_large"}, "fragments.blend")
         import fits
         relation = BlendedRelation(fits.relations.get(b.get("small", "sevecek2017")),
                                    fits.relations.get(b.get("large", "morbidelli2009")),
-                                   _positive(b.get("d_small", 10.0), "km", "blend.d_small") * 1e3,
-                                   _positive(b.get("d_large", 100.0), "km", "blend.d_large") * 1e3)
+                                   positive(b.get("d_small", 10.0), "km", "blend.d_small") * 1e3,
+                                   positive(b.get("d_large", 100.0), "km", "blend.d_large") * 1e3)
     else:
         relation = d.get("relation", "sevecek2017")
     speed = d.get("relation_speed")
     angle = _num(d.get("impact_angle", 45.0), "fragments.impact_angle", "in [0, 89] deg")
     if not 0.0 <= angle <= 89.0:
         raise ValueError(f"fragments.impact_angle must be in [0, 89] deg, got {d['impact_angle']!r}")
-    speed = None if speed is None else _positive(speed, "km/s", "fragments.relation_speed") * 1e3
+    speed = None if speed is None else positive(speed, "km/s", "fragments.relation_speed") * 1e3
     try:
         frag = FragmentationModel(relation, energy=d.get("energy", "auto"), impact_angle=angle, relation_speed=speed)
     except ValueError as exc:

@@ -2,37 +2,24 @@
 
 Every public function of the project accepts plain numbers in SI (m, m/s, kg,
 J/kg, s; angles in degrees) or astropy Quantities of any compatible unit.
-astropy is imported only when a Quantity is actually passed, so that ``fits``
-imports fast.
+astropy is imported only when a Quantity or a string with a unit is actually passed, so that
+``fits`` imports fast. The conversion is the settings layer's (:mod:`breakups.settings`).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from breakups.settings import quantity
+
 
 def to_si(value, unit: str, name: str):
     """Return ``value`` as a float64 scalar or array in ``unit`` (an astropy unit string).
 
-    Quantities are converted; plain numbers are taken to be in ``unit`` already.
-    Raises ValueError naming ``name`` if a Quantity has an incompatible unit.
+    Quantities and strings with a unit ("10 km") are converted; plain numbers are taken to be in
+    ``unit`` already (:func:`breakups.settings.quantity`). Raises ValueError naming ``name`` if
+    the unit is incompatible.
     """
-    if isinstance(value, (list, tuple)) and any(hasattr(v, "unit") for v in value):
-        from astropy import units as u  # a list of Quantities: one Quantity array
-
-        try:
-            value = u.Quantity(value)
-        except (TypeError, u.UnitsError) as exc:
-            raise ValueError(f"{name} must be convertible to {unit}: {exc}") from exc
-    if hasattr(value, "unit") and hasattr(value, "to_value"):
-        try:
-            value = value.to_value(unit)
-        except Exception as exc:  # astropy.units.UnitConversionError and friends
-            raise ValueError(f"{name} must be convertible to {unit}, got unit {value.unit}") from exc
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number or an array of numbers in {unit}, got {value!r}") from exc
-    return float(arr) if arr.ndim == 0 else arr
+    return quantity(value, unit, name)
 
 
 def positive(value, unit: str, name: str):

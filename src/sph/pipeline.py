@@ -27,16 +27,17 @@ synthetic state of :mod:`sph.synthetic`); the fragmentation stage is then record
 """
 from __future__ import annotations
 
-import dataclasses
 import datetime
 import json
 import math
 import os
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
+
+from breakups.settings import Settings, table
 
 from sph.catalog.fragments import CatalogSettings
 from sph.handoff import HandoffSettings
@@ -50,20 +51,25 @@ STAGES = ("fragment", "handoff", "reaccumulate", "catalog")
 
 
 @dataclass(frozen=True)
-class ImpactConfig:
+class ImpactConfig(Settings):
     """Everything that defines an impact run: the fragmentation configuration
     (:class:`sph.fragmentation.config.FragmentationConfig`; None for a run from a given state) and the
     settings of the hand-off, the reaccumulation and the catalog.
 
     The contact rule of the hand-off is the one the reaccumulation uses (they must agree).
+    In TOML the fragmentation tables (``[scene]``, ``[material]``, ...) sit beside ``[handoff]``,
+    ``[reaccumulation]`` and ``[catalog]``.
     """
 
     fragmentation: object | None = None
-    handoff: HandoffSettings = field(default_factory=HandoffSettings)
+    handoff: HandoffSettings = table(HandoffSettings)
     reaccumulation: ReaccumulationSettings = field(default_factory=ReaccumulationSettings)
-    catalog: CatalogSettings = field(default_factory=CatalogSettings)
+    catalog: CatalogSettings = table(CatalogSettings)
 
-    def __post_init__(self):
+    #: The tables of the stages after the fragmentation.
+    STAGE_TABLES: ClassVar[tuple] = ("handoff", "reaccumulation", "catalog")
+
+    def _check(self):
         if self.fragmentation is not None:
             from sph.fragmentation.config import FragmentationConfig
 
@@ -78,82 +84,30 @@ class ImpactConfig:
         return int(self.fragmentation.seed) if self.fragmentation is not None else -1
 
     def to_dict(self) -> dict:
-        d = {}
-        if self.fragmentation is not None:
-            d.update(self.fragmentation.to_dict())
-        d["handoff"] = dataclasses.asdict(self.handoff)
-        d["reaccumulation"] = {k: v for k, v in self.reaccumulation.to_dict().items() if v is not None
-                               and not (isinstance(v, float) and math.isinf(v))}
-        if math.isinf(self.reaccumulation.ballistic_factor):
-            d["reaccumulation"]["ballistic_factor"] = "inf"
+        d = self.fragmentation.to_dict() if self.fragmentation is not None else {}
+        d["handoff"] = self.handoff.to_dict()
+        d["reaccumulation"] = {k: v for k, v in self.reaccumulation.to_dict().items() if v is not None}
         d["catalog"] = self.catalog.to_dict()
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "ImpactConfig":
         d = dict(d)
-        mine = {k: d.pop(k) for k in ("handoff", "reaccumulation", "catalog") if k in d}
+        mine = {k: d.pop(k) for k in cls.STAGE_TABLES if k in d}
         frag = None
         if d:
             from sph.fragmentation.config import FragmentationConfig
 
             frag = FragmentationConfig.from_dict(d)
-        ho = mine.get("handoff", {})
-        unknown = sorted(set(ho) - {f.name for f in dataclasses.fields(HandoffSettings)})
-        if unknown:
-            raise ValueError(f"unknown parameter(s) in [handoff]: {', '.join(unknown)}")
         re = dict(mine.get("reaccumulation", {}))
-        if re.get("ballistic_factor") == "inf":
+        if re.get("ballistic_factor") == "inf":  # written as a string before TOML files used tomli-w
             re["ballistic_factor"] = math.inf
-        return cls(fragmentation=frag, handoff=HandoffSettings(**ho),
+        return cls(fragmentation=frag, handoff=HandoffSettings.from_dict(mine.get("handoff", {})),
                    reaccumulation=ReaccumulationSettings.from_dict(re),
                    catalog=CatalogSettings.from_dict(mine.get("catalog", {})))
 
     def to_toml(self) -> str:
-        lines = ["# asteroid-breakups: impact run configuration (SI units, angles in deg)"]
-        _toml_tables(self.to_dict(), "", lines)
-        return "\n".join(lines) + "\n"
-
-    @classmethod
-    def from_toml(cls, source) -> "ImpactConfig":
-        """Read a TOML file (path) or TOML text (a string containing a newline)."""
-        if isinstance(source, str) and "\n" in source:
-            text, where = source, "<text>"
-        else:
-            from breakups.inputs import read_text
-
-            where, text = str(source), read_text(source, "a TOML configuration")
-        try:
-            return cls.from_dict(tomllib.loads(text))
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{where}: not valid TOML: {exc}") from None
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"{where}: {exc}") from None
-
-
-def _toml_value(v) -> str:
-    if hasattr(v, "item") and not isinstance(v, (list, tuple)):  # numpy scalar
-        v = v.item()
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v) if not isinstance(v, float) or math.isfinite(v) else ('"inf"' if v > 0 else '"-inf"')
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ValueError(f"cannot write {v!r} to TOML")
-
-
-def _toml_tables(d: dict, prefix: str, lines: list) -> None:
-    scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and v is not None}
-    tables = {k: v for k, v in d.items() if isinstance(v, dict)}
-    if prefix and scalars:
-        lines.append(f"\n[{prefix}]")
-    for k, v in scalars.items():
-        lines.append(f"{k} = {_toml_value(v)}")
-    for k, v in tables.items():
-        _toml_tables(v, f"{prefix}.{k}" if prefix else k, lines)
+        return super().to_toml("asteroid-breakups: impact run configuration (SI units, angles in deg)")
 
 
 def paper_reaccumulation(**changes) -> ReaccumulationSettings:

@@ -28,7 +28,6 @@ import json
 import math
 import os
 import sys
-import tomllib
 import traceback
 import uuid
 from dataclasses import dataclass, field
@@ -38,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from breakups.atomic import atomic_path
-from breakups.inputs import read_text
+from breakups.settings import check_keys, read_toml, to_toml
 from breakups.summary import COLUMNS, read_summary, write_summary  # noqa: F401  (public here too)
 from fits.cli import PAPER_D_PROJ, PAPER_PHI, PAPER_V_IMP  # the grid of Section 3 [m, m/s, deg]
 from fits.units import in_range, positive
@@ -155,25 +154,18 @@ class SweepGrid:
         """Read a grid file: ``[grid]`` (d_pb [km]; d_proj [km], q_ratio or q_eff_ratio; v_imp [km/s];
         phi [deg]) and ``[run]`` (n_target, n_impactor, preset, seed, t_handoff [s], dt [s], n_steps,
         contact_rule, collision_model). ``paper_grid``: the paper's scenes; the file then has only ``[run]``."""
-        path = Path(path)
-        try:
-            data = tomllib.loads(read_text(path, "a TOML grid file"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{path}: not valid TOML: {exc}") from None
-        return cls.from_dict(data, where=str(path), paper_grid=paper_grid)
+        data, where = read_toml(Path(path), "a TOML grid file")
+        return cls.from_dict(data, where=where, paper_grid=paper_grid)
 
     @classmethod
     def from_dict(cls, data: dict, *, where: str = "<grid>", paper_grid: bool = False) -> "SweepGrid":
         """The grid of a parsed grid file (:meth:`from_toml`); errors name ``where`` and the key."""
-        unknown = sorted(set(data) - {"grid", "run"})
-        if unknown:
-            raise ValueError(f"{where}: unknown key {', '.join(unknown)} (known: the tables [grid] and [run])")
-        for table, known in (("grid", _GRID_KEYS), ("run", _RUN_KEYS)):
-            if not isinstance(data.get(table, {}), dict):
-                raise ValueError(f"{where}: {table} must be a table [{table}]")
-            unknown = sorted(set(data.get(table, {})) - set(known))
-            if unknown:
-                raise ValueError(f"{where}: unknown key [{table}] {', '.join(unknown)} (known: {', '.join(known)})")
+        try:
+            check_keys(data, {"grid", "run"}, "the grid file")
+            for table, known in (("grid", _GRID_KEYS), ("run", _RUN_KEYS)):
+                check_keys(data.get(table, {}), known, f"[{table}]")
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
         g, run = data.get("grid", {}), data.get("run", {})
         if paper_grid and g:
             raise ValueError(f"{where}: give either a [grid] table or --paper-grid, not both")
@@ -207,19 +199,15 @@ class SweepGrid:
     def to_toml(self) -> str:
         """The grid file of this grid (TOML units: km, km/s, deg); :meth:`from_toml` reads it back."""
         import breakups
-        from sph.pipeline import _toml_value
 
         kind = self.projectile
         km = kind == "d_proj"
-        lines = [f"# asteroid-breakups {breakups.__version__}: sweep grid ({len(self._runs)} runs)", "[grid]",
-                 f"d_pb = {_toml_value(_to_km(self.d_pb))}  # km",
-                 f"{kind} = {_toml_value([_to_km(x) if km else x for x in getattr(self, kind)])}" + ("  # km" * km),
-                 f"v_imp = {_toml_value([_to_km(v) for v in self.v_imp])}  # km/s",
-                 f"phi = {_toml_value(list(self.phi))}  # deg", "", "[run]"]
-        for key in _RUN_KEYS:
-            if getattr(self, key) is not None:
-                lines.append(f"{key} = {_toml_value(getattr(self, key))}")
-        return "\n".join(lines) + "\n"
+        grid = {"d_pb": _to_km(self.d_pb), kind: [_to_km(x) if km else x for x in getattr(self, kind)],
+                "v_imp": [_to_km(v) for v in self.v_imp], "phi": list(self.phi)}
+        run = {key: getattr(self, key) for key in _RUN_KEYS}
+        return to_toml({"grid": grid, "run": run},
+                       f"asteroid-breakups {breakups.__version__}: sweep grid ({len(self._runs)} runs); "
+                       "d_pb and d_proj in km, v_imp in km/s, phi in deg")
 
 
 def _is_number(x) -> bool:

@@ -24,11 +24,12 @@ import json
 import math
 import os
 from dataclasses import dataclass, field
+from typing import ClassVar
 from pathlib import Path
 
 import numpy as np
 
-from fits.units import in_range, positive
+from breakups.settings import Settings, integer, number, numbers, table
 
 CATALOG_FORMAT = "asteroid-breakups fragment catalog"
 SCHEMA_VERSION = 1
@@ -39,7 +40,7 @@ SCHEMA_VERSION = 1
 
 
 @dataclass(frozen=True)
-class ImpactGeometry:
+class ImpactGeometry(Settings):
     """Orientation of the impact: ``direction`` is the projectile's velocity (unit vector) and
     ``offset`` the unit vector, perpendicular to it, from the target's centre towards the
     projectile's line of flight (the impact-parameter direction). Angles in the impact plane
@@ -50,10 +51,12 @@ class ImpactGeometry:
     offset along +y, impact plane xy (the angle is then atan2(v_y, v_x)).
     """
 
-    direction: tuple = (-1.0, 0.0, 0.0)
-    offset: tuple = (0.0, 1.0, 0.0)
+    TABLE: ClassVar[str] = "catalog.geometry"
 
-    def __post_init__(self):
+    direction: tuple = numbers((-1.0, 0.0, 0.0))
+    offset: tuple = numbers((0.0, 1.0, 0.0))
+
+    def _check(self):
         d = np.asarray(self.direction, float)
         o = np.asarray(self.offset, float)
         if d.shape != (3,) or o.shape != (3,) or not (np.linalg.norm(d) > 0 and np.linalg.norm(o) > 0):
@@ -74,7 +77,7 @@ class ImpactGeometry:
 
 
 @dataclass(frozen=True)
-class CatalogSettings:
+class CatalogSettings(Settings):
     """How the derived statistics are computed.
 
     v_cut
@@ -93,55 +96,24 @@ class CatalogSettings:
         The impact plane and the projectile's direction (:class:`ImpactGeometry`).
     """
 
-    v_cut: float = 1000.0
-    speed_bins_per_decade: int = 8
-    speed_min: float = 0.1
-    angle_bin: float = 5.0
-    gap_factor: float = 1.5
-    gap_fit_count: int = 10
-    second_gap_factor: float = 2.0
-    remnant_fraction: float = 0.1
-    fit_min_particles: int = 8
-    geometry: ImpactGeometry = field(default_factory=ImpactGeometry)
+    TABLE: ClassVar[str] = "catalog"
 
-    def __post_init__(self):
-        positive(self.v_cut, "m/s", "v_cut")
-        positive(self.speed_min, "m/s", "speed_min")
+    v_cut: float = number(1000.0, "m/s", low=0.0, low_open=True)
+    speed_bins_per_decade: int = integer(8, low=1)
+    speed_min: float = number(0.1, "m/s", low=0.0, low_open=True)
+    angle_bin: float = number(5.0, "deg", low=1e-3, high=360.0)
+    gap_factor: float = number(1.5, low=1.0)
+    gap_fit_count: int = integer(10, low=4)
+    second_gap_factor: float = number(2.0, low=1.0)
+    remnant_fraction: float = number(0.1, low=0.0, high=1.0)
+    fit_min_particles: int = integer(8, low=1)
+    geometry: ImpactGeometry = table(ImpactGeometry)
+
+    def _check(self):
         if self.speed_min >= self.v_cut:
-            raise ValueError(f"speed_min must be < v_cut = {self.v_cut:g} m/s, got {self.speed_min:g}")
-        if int(self.speed_bins_per_decade) != self.speed_bins_per_decade or self.speed_bins_per_decade < 1:
-            raise ValueError("speed_bins_per_decade must be an integer >= 1")
-        in_range(self.angle_bin, "deg", "angle_bin", 1e-3, 360.0)
+            raise ValueError(f"catalog.speed_min must be < v_cut = {self.v_cut:g} m/s, got {self.speed_min:g}")
         if abs(360.0 / self.angle_bin - round(360.0 / self.angle_bin)) > 1e-9:
-            raise ValueError(f"angle_bin must divide 360 deg, got {self.angle_bin:g}")
-        in_range(self.gap_factor, "", "gap_factor", 1.0, np.inf)
-        if int(self.gap_fit_count) != self.gap_fit_count or self.gap_fit_count < 4:
-            raise ValueError("gap_fit_count must be an integer >= 4")
-        in_range(self.second_gap_factor, "", "second_gap_factor", 1.0, np.inf)
-        in_range(self.remnant_fraction, "", "remnant_fraction", 0.0, 1.0)
-        if int(self.fit_min_particles) != self.fit_min_particles or self.fit_min_particles < 1:
-            raise ValueError("fit_min_particles must be an integer >= 1")
-        if not isinstance(self.geometry, ImpactGeometry):
-            raise ValueError("geometry must be an ImpactGeometry")
-
-    def to_dict(self) -> dict:
-        return {"v_cut": self.v_cut, "speed_bins_per_decade": self.speed_bins_per_decade,
-                "speed_min": self.speed_min, "angle_bin": self.angle_bin, "gap_factor": self.gap_factor,
-                "gap_fit_count": self.gap_fit_count, "second_gap_factor": self.second_gap_factor,
-                "remnant_fraction": self.remnant_fraction,
-                "fit_min_particles": self.fit_min_particles,
-                "geometry": {"direction": list(self.geometry.direction), "offset": list(self.geometry.offset)}}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "CatalogSettings":
-        d = dict(d)
-        allowed = set(cls.__dataclass_fields__)
-        bad = sorted(set(d) - allowed)
-        if bad:
-            raise ValueError(f"unknown catalog setting(s) {', '.join(bad)} (allowed: {', '.join(sorted(allowed))})")
-        if "geometry" in d and not isinstance(d["geometry"], ImpactGeometry):
-            d["geometry"] = ImpactGeometry(**{k: tuple(v) for k, v in d["geometry"].items()})
-        return cls(**d)
+            raise ValueError(f"catalog.angle_bin must divide 360 deg, got {self.angle_bin:g}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -407,9 +379,9 @@ class Catalog:
                 else:
                     for k, v in vars(res).items():
                         fg.attrs[k] = v
-            for name, table in self.tables.items():
+            for name, values in self.tables.items():
                 tg = f.create_group(f"tables/{name}")
-                for k, v in table.items():
+                for k, v in values.items():
                     if isinstance(v, np.ndarray):
                         tg.create_dataset(k, data=v)
                     else:

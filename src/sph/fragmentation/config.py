@@ -20,14 +20,10 @@ docs/fragments.md gives the evidence and the previous values.
 """
 from __future__ import annotations
 
-import dataclasses
-import math
-import tomllib
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
+from typing import ClassVar
 
-from breakups.inputs import read_text
-from fits.units import in_range, positive, to_si
+from breakups.settings import Settings, check_choice, check_keys, choice, flag, integer, number, numbers, table, text
 
 from sph.fragmentation.damage import damage_radius_factor
 from sph.fragmentation.materials import Material, basalt
@@ -47,28 +43,8 @@ IMPACTOR_PARTICLE_FLOOR = 10
 PAPER_IMPACTOR_PARTICLES = 100
 
 
-def _set(obj, name, value):
-    object.__setattr__(obj, name, value)
-
-
-def _int(value, name, low, high=None):
-    if isinstance(value, bool) or not float(value).is_integer():
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    value = int(value)
-    if value < low or (high is not None and value > high):
-        rng = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise ValueError(f"{name} must be an integer {rng}, got {value}")
-    return value
-
-
-def _choice(value, name, choices):
-    if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}; got {value!r}")
-    return value
-
-
 @dataclass(frozen=True)
-class Scene:
+class Scene(Settings):
     """The impact: target D_pb, projectile, speed, angle and resolution.
 
     The projectile is given by exactly one of ``d_proj`` [m], ``q_ratio`` (Q/Q*_D,
@@ -87,46 +63,32 @@ class Scene:
     matters at grazing angles.
     """
 
-    D_pb: float = 10e3
-    v_imp: float = 5e3
-    phi: float = 45.0
-    d_proj: float | None = None
-    q_ratio: float | None = None
-    q_eff_ratio: float | None = None
-    n_target: int = 100_000
-    n_impactor: int | None = None
-    impactor_min_particles: int = 100
-    qd_star_law: str = "benz_asphaug_1999"
-    lattice: str = "random"
-    placement: str = "line_of_centres"
+    TABLE: ClassVar[str] = "scene"
 
-    def __post_init__(self):
-        _set(self, "D_pb", float(positive(self.D_pb, "m", "scene.D_pb")))
-        _set(self, "v_imp", float(positive(self.v_imp, "m/s", "scene.v_imp")))
-        _set(self, "phi", float(in_range(self.phi, "deg", "scene.phi", 0.0, 90.0,
-                                         include_high=False)))
+    D_pb: float = number(10e3, "m", low=0.0, low_open=True)
+    v_imp: float = number(5e3, "m/s", low=0.0, low_open=True)
+    phi: float = number(45.0, "deg", low=0.0, high=90.0, high_open=True)
+    d_proj: float | None = number(None, "m", low=0.0, low_open=True, optional=True)
+    q_ratio: float | None = number(None, low=0.0, low_open=True, optional=True)
+    q_eff_ratio: float | None = number(None, low=0.0, low_open=True, optional=True)
+    n_target: int = integer(100_000, low=1)
+    n_impactor: int | None = integer(None, low=IMPACTOR_PARTICLE_FLOOR, optional=True)
+    impactor_min_particles: int = integer(100, low=IMPACTOR_PARTICLE_FLOOR)
+    qd_star_law: str = text("benz_asphaug_1999")
+    lattice: str = choice("random", LATTICES)
+    placement: str = choice("line_of_centres", PLACEMENTS)
+
+    def _check(self):
         given = [k for k in ("d_proj", "q_ratio", "q_eff_ratio") if getattr(self, k) is not None]
         if len(given) != 1:
             raise ValueError("scene: give exactly one of d_proj [m], q_ratio (Q/Q*_D) or "
                              f"q_eff_ratio (Q_eff/Q*_D); got {given or 'none'}")
-        unit = {"d_proj": "m", "q_ratio": "", "q_eff_ratio": ""}[given[0]]
-        _set(self, given[0], float(positive(getattr(self, given[0]), unit, f"scene.{given[0]}")))
         if self.d_proj is not None and self.d_proj > self.D_pb:
             raise ValueError(f"scene.d_proj must be in (0, D_pb = {self.D_pb:g}] m, got {self.d_proj:g}")
-        _set(self, "n_target", _int(self.n_target, "scene.n_target", 1))
-        for name in ("n_impactor", "impactor_min_particles"):
-            if getattr(self, name) is not None:
-                _set(self, name, _int(getattr(self, name), f"scene.{name}", 1))
-                if getattr(self, name) < IMPACTOR_PARTICLE_FLOOR:
-                    raise ValueError(f"scene.{name} must be an integer >= {IMPACTOR_PARTICLE_FLOOR} (fewer particles do "
-                                     f"not resolve the projectile), got {getattr(self, name)}")
-        _choice(self.lattice, "scene.lattice", LATTICES)
-        _choice(self.placement, "scene.placement", PLACEMENTS)
         if self.q_ratio is not None or self.q_eff_ratio is not None:
             from fits.energy import QD_LAWS
-            if isinstance(self.qd_star_law, str) and self.qd_star_law not in QD_LAWS:
-                raise ValueError(f"scene.qd_star_law must be one of {', '.join(QD_LAWS)}; "
-                                 f"got {self.qd_star_law!r}")
+
+            check_choice(self.qd_star_law, "scene.qd_star_law", QD_LAWS)
 
     def projectile_diameter(self, density: float = 2700.0) -> float:
         """d [m]: ``d_proj`` or the diameter giving the requested Q/Q*_D or Q_eff/Q*_D."""
@@ -147,7 +109,7 @@ class Scene:
 
 
 @dataclass(frozen=True)
-class Physics:
+class Physics(Settings):
     """Which terms enter the equations (Section 2.1).
 
     ``eos``: "tillotson" (the material's Tillotson EOS) or "ideal_gas" (P = (gamma-1)
@@ -166,24 +128,18 @@ class Physics:
     through Y(P, D)) and always returns radially onto sqrt(J2) = Y.
     """
 
-    eos: str = "tillotson"
-    gamma: float = 5.0 / 3.0
-    strength: bool = True
-    fracture: bool = True
-    yield_softening: bool = False
-    radial_return: bool = False
-    damaged_yield: bool = True
-    yield_criterion: str = "von_mises"
+    TABLE: ClassVar[str] = "physics"
 
-    def __post_init__(self):
-        _choice(self.eos, "physics.eos", EOS_CHOICES)
-        _choice(self.yield_criterion, "physics.yield_criterion", YIELD_CRITERIA)
-        _set(self, "gamma", float(self.gamma))
-        if not (math.isfinite(self.gamma) and self.gamma > 1.0):
-            raise ValueError(f"physics.gamma must be > 1, got {self.gamma!r}")
-        for name in ("strength", "fracture", "yield_softening", "radial_return", "damaged_yield"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"physics.{name} must be true or false, got {getattr(self, name)!r}")
+    eos: str = choice("tillotson", EOS_CHOICES)
+    gamma: float = number(5.0 / 3.0, low=1.0, low_open=True)
+    strength: bool = flag(True)
+    fracture: bool = flag(True)
+    yield_softening: bool = flag(False)
+    radial_return: bool = flag(False)
+    damaged_yield: bool = flag(True)
+    yield_criterion: str = choice("von_mises", YIELD_CRITERIA)
+
+    def _check(self):
         if self.fracture and not self.strength:
             raise ValueError("physics.fracture needs physics.strength = true "
                              "(damage acts on the stress of a solid)")
@@ -196,7 +152,7 @@ class Physics:
 
 
 @dataclass(frozen=True)
-class Numerics:
+class Numerics(Settings):
     r"""How the equations are solved.
 
     Time step (see :mod:`sph.fragmentation.integrator`): dt = min over the enabled ``criteria`` of
@@ -242,77 +198,47 @@ class Numerics:
     instability (0 = off, as in the paper; Gray et al. 2001 use 0.3; :mod:`sph.fragmentation.artificial_stress`).
     """
 
-    courant: float = 1.0
-    derivative_factor: float = 0.2
-    criteria: tuple = CRITERIA
-    density_floor: float = 0.0
-    energy_floor: float = 1e4
-    stress_floor: float = 1e7
-    damage_floor: float = 0.1
-    dt_min: float = 1e-9
-    dt_max: float = 0.1
-    energy_limit: float = 0.5
-    eta: float = 1.2
-    av_alpha: float = 1.5
-    av_beta: float = 3.0
-    av_epsilon: float = 0.01
-    av_conductivity: float = 0.0
-    rotation_terms: bool = True
-    strain_rate_correction: bool = True
-    damage_rate_law: str = "cbrt_n"
-    damage_cap_activated: bool = True
-    crack_speed: str = "longitudinal"
-    damage_radius: str = "2h"
-    damage_limit: float | None = None
-    cell_factor: float = 1.0
-    neighbour_skin: float = 0.1
-    sum_only_undamaged: bool = True
-    skip_small_values: bool = True
-    corrected_stress_work: bool = False
-    artificial_stress: float = 0.0
+    TABLE: ClassVar[str] = "numerics"
 
-    def __post_init__(self):
-        _set(self, "courant", float(in_range(self.courant, "", "numerics.courant", 1e-6, 10.0)))
-        _set(self, "derivative_factor",
-             float(positive(self.derivative_factor, "", "numerics.derivative_factor")))
+    courant: float = number(1.0, low=1e-6, high=10.0)
+    derivative_factor: float = number(0.2, low=0.0, low_open=True)
+    criteria: tuple = CRITERIA
+    density_floor: float = number(0.0, "kg/m3", low=0.0)
+    energy_floor: float = number(1e4, "J/kg", low=0.0)
+    stress_floor: float = number(1e7, "Pa", low=0.0)
+    damage_floor: float = number(0.1, low=0.0)
+    dt_min: float = number(1e-9, "s", low=0.0, low_open=True)
+    dt_max: float = number(0.1, "s", low=0.0, low_open=True)
+    energy_limit: float = number(0.5, low=0.0, low_open=True)
+    eta: float = number(1.2, low=0.5, high=3.0)
+    av_alpha: float = number(1.5, low=0.0, high=100.0)
+    av_beta: float = number(3.0, low=0.0, high=100.0)
+    av_epsilon: float = number(0.01, low=1e-6, high=1.0)
+    av_conductivity: float = number(0.0, low=0.0, high=10.0)
+    rotation_terms: bool = flag(True)
+    strain_rate_correction: bool = flag(True)
+    damage_rate_law: str = choice("cbrt_n", RATE_LAWS)
+    damage_cap_activated: bool = flag(True)
+    crack_speed: str = choice("longitudinal", CRACK_SPEEDS)
+    damage_radius: str = text("2h")
+    damage_limit: float | None = number(None, low=1e-300, high=0.5, optional=True)
+    cell_factor: float = number(1.0, low=0.25, high=8.0)
+    neighbour_skin: float = number(0.1, low=0.0, high=1.0)
+    sum_only_undamaged: bool = flag(True)
+    skip_small_values: bool = flag(True)
+    corrected_stress_work: bool = flag(False)
+    artificial_stress: float = number(0.0, low=0.0, high=1.0)
+
+    def _check(self):
         crit = tuple(self.criteria)
         for c in crit:
-            _choice(c, "numerics.criteria entries", CRITERIA)
+            check_choice(c, "numerics.criteria entries", CRITERIA)
         if "courant" not in crit:
             raise ValueError("numerics.criteria must include 'courant' (the stability limit)")
-        _set(self, "criteria", crit)
-        for name, unit in (("density_floor", "kg/m3"), ("energy_floor", "J/kg"),
-                           ("stress_floor", "Pa"), ("damage_floor", "")):
-            v = float(to_si(getattr(self, name), unit, f"numerics.{name}"))
-            if not (math.isfinite(v) and v >= 0.0):
-                raise ValueError(f"numerics.{name} must be finite and >= 0 {unit}, got {v!r}")
-            _set(self, name, v)
-        _set(self, "dt_min", float(positive(self.dt_min, "s", "numerics.dt_min")))
-        _set(self, "dt_max", float(positive(self.dt_max, "s", "numerics.dt_max")))
+        object.__setattr__(self, "criteria", crit)
         if self.dt_min >= self.dt_max:
             raise ValueError(f"numerics.dt_min must be < dt_max = {self.dt_max:g} s, got {self.dt_min:g}")
-        _set(self, "energy_limit", float(positive(self.energy_limit, "", "numerics.energy_limit")))
-        _set(self, "eta", float(in_range(self.eta, "", "numerics.eta", 0.5, 3.0)))
-        _set(self, "av_alpha", float(in_range(self.av_alpha, "", "numerics.av_alpha", 0.0, 100.0)))
-        _set(self, "av_beta", float(in_range(self.av_beta, "", "numerics.av_beta", 0.0, 100.0)))
-        _set(self, "av_epsilon", float(in_range(self.av_epsilon, "", "numerics.av_epsilon", 1e-6, 1.0)))
-        _set(self, "av_conductivity", float(in_range(self.av_conductivity, "",
-                                                     "numerics.av_conductivity", 0.0, 10.0)))
-        for name in ("rotation_terms", "strain_rate_correction", "damage_cap_activated",
-                     "sum_only_undamaged", "skip_small_values", "corrected_stress_work"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"numerics.{name} must be true or false, got {getattr(self, name)!r}")
-        _choice(self.damage_rate_law, "numerics.damage_rate_law", RATE_LAWS)
-        _choice(self.crack_speed, "numerics.crack_speed", CRACK_SPEEDS)
         damage_radius_factor(self.damage_radius)
-        if self.damage_limit is not None:
-            _set(self, "damage_limit", float(in_range(self.damage_limit, "", "numerics.damage_limit",
-                                                      1e-300, 0.5)))
-        _set(self, "cell_factor", float(in_range(self.cell_factor, "", "numerics.cell_factor", 0.25, 8.0)))
-        _set(self, "neighbour_skin", float(in_range(self.neighbour_skin, "", "numerics.neighbour_skin",
-                                                    0.0, 1.0)))
-        _set(self, "artificial_stress", float(in_range(self.artificial_stress, "", "numerics.artificial_stress",
-                                                       0.0, 1.0)))
 
 
 def _material_default() -> Material:
@@ -324,7 +250,7 @@ def _scene_default() -> Scene:
 
 
 @dataclass(frozen=True)
-class FragmentationConfig:
+class FragmentationConfig(Settings):
     """Everything that defines a fragmentation run (module docstring).
 
     ``t_handoff`` [s] end time (Table 1: 10 s). ``output_times`` [s]: snapshot times
@@ -333,135 +259,49 @@ class FragmentationConfig:
     checkpoints of a long run.
     """
 
-    scene: Scene = field(default_factory=_scene_default)
-    material: Material = field(default_factory=_material_default)
-    physics: Physics = field(default_factory=Physics)
-    numerics: Numerics = field(default_factory=Numerics)
-    t_handoff: float = 10.0
-    output_times: tuple = ()
-    seed: int = 0
-    checkpoint_interval: float = 300.0
+    scene: Scene = table(Scene, _scene_default)
+    material: Material = table(Material, _material_default)
+    physics: Physics = table(Physics)
+    numerics: Numerics = table(Numerics)
+    t_handoff: float = number(10.0, "s", low=0.0, low_open=True)
+    output_times: tuple = numbers((), "s")
+    seed: int = integer(0, low=0, high=2**63 - 1)
+    checkpoint_interval: float = number(300.0, "s", low=0.0, low_open=True)
 
-    def __post_init__(self):
-        for name, cls in (("scene", Scene), ("material", Material), ("physics", Physics),
-                          ("numerics", Numerics)):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__module__}.{cls.__name__}, "
-                                 f"got {type(getattr(self, name)).__name__}")
-        _set(self, "t_handoff", float(positive(self.t_handoff, "s", "t_handoff")))
-        times = to_si(self.output_times, "s", "output_times")
-        times = tuple(float(t) for t in ([times] if isinstance(times, float) else list(times)))
-        for t in times:
+    #: The run-control fields, written to the ``[run]`` table.
+    RUN: ClassVar[tuple] = ("t_handoff", "output_times", "seed", "checkpoint_interval")
+
+    def _check(self):
+        for t in self.output_times:
             if not (0.0 < t <= self.t_handoff):
-                raise ValueError(f"output_times must lie in (0, t_handoff = {self.t_handoff:g}] s, "
-                                 f"got {t:g}")
-        if list(times) != sorted(set(times)):
+                raise ValueError(f"output_times must lie in (0, t_handoff = {self.t_handoff:g}] s, got {t:g}")
+        if list(self.output_times) != sorted(set(self.output_times)):
             raise ValueError("output_times must be strictly increasing")
-        _set(self, "output_times", times)
-        _set(self, "seed", _int(self.seed, "seed", 0, 2**63 - 1))
-        _set(self, "checkpoint_interval",
-             float(positive(self.checkpoint_interval, "s", "checkpoint_interval")))
 
     # ------------------------------------------------------------------ TOML
     def to_dict(self) -> dict:
-        """Nested plain dict (None values dropped: TOML has no null)."""
-        def clean(d):
-            return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()
-                    if v is not None}
-        return {
-            "scene": clean(dataclasses.asdict(self.scene)),
-            "material": clean(self.material.to_dict()),
-            "physics": clean(dataclasses.asdict(self.physics)),
-            "numerics": clean(dataclasses.asdict(self.numerics)),
-            "run": {"t_handoff": self.t_handoff, "output_times": list(self.output_times),
-                    "seed": self.seed, "checkpoint_interval": self.checkpoint_interval},
-        }
+        """Tables ``[scene]``, ``[material]``, ``[physics]``, ``[numerics]`` and ``[run]`` (None dropped)."""
+        d = super().to_dict()
+        return {**{k: v for k, v in d.items() if k not in self.RUN}, "run": {k: d[k] for k in self.RUN if k in d}}
 
     @classmethod
     def from_dict(cls, doc: dict) -> "FragmentationConfig":
         """Build from the nested dict of :meth:`to_dict` (missing keys take defaults)."""
-        known = {"scene", "material", "physics", "numerics", "run"}
-        unknown = sorted(set(doc) - known)
-        if unknown:
-            raise ValueError(f"unknown configuration table(s): {', '.join(unknown)} "
-                             f"(allowed: {', '.join(sorted(known))})")
-        kwargs = {}
-        for name, sub in (("scene", Scene), ("physics", Physics), ("numerics", Numerics)):
+        check_keys(doc, {"scene", "material", "physics", "numerics", "run"}, "the configuration")
+        run = dict(doc.get("run", {}))
+        check_keys(run, set(cls.RUN), "[run]")
+        tables = {}
+        for name, sub in (("scene", Scene), ("material", Material), ("physics", Physics), ("numerics", Numerics)):
             if name in doc:
-                kwargs[name] = sub(**_checked(doc[name], sub, name))
-        if "material" in doc:
-            kwargs["material"] = Material.from_dict(doc["material"])
-        if "run" in doc:
-            run = dict(doc["run"])
-            allowed = {"t_handoff", "output_times", "seed", "checkpoint_interval"}
-            bad = sorted(set(run) - allowed)
-            if bad:
-                raise ValueError(f"unknown parameter(s) in [run]: {', '.join(bad)} "
-                                 f"(allowed: {', '.join(sorted(allowed))})")
-            if "output_times" in run:
-                run["output_times"] = tuple(run["output_times"])
-            kwargs.update(run)
-        return cls(**kwargs)
+                tables[name] = sub.from_dict(doc[name])
+        return cls(**tables, **run)
 
     def to_toml(self) -> str:
         """The complete configuration as TOML text."""
-        lines = ["# asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)"]
-        for table, values in self.to_dict().items():
-            lines.append(f"\n[{table}]")
-            for key, value in values.items():
-                lines.append(f"{key} = {_toml_value(value)}")
-        return "\n".join(lines) + "\n"
-
-    @classmethod
-    def from_toml(cls, source) -> "FragmentationConfig":
-        """Read a TOML file (path) or TOML text (a string containing a newline)."""
-        if isinstance(source, str) and "\n" in source:
-            text, where = source, "<text>"
-        else:
-            where = str(source)
-            text = read_text(source, "a TOML configuration")
-        try:
-            doc = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{where}: not valid TOML: {exc}") from None
-        try:
-            return cls.from_dict(doc)
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"{where}: {exc}") from None
+        return super().to_toml("asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)")
 
     def write_toml(self, path) -> None:
-        Path(path).write_text(self.to_toml())
-
-    def replace(self, **changes) -> "FragmentationConfig":
-        return dataclasses.replace(self, **changes)
-
-
-def _checked(values: dict, cls, table: str) -> dict:
-    allowed = {f.name for f in dataclasses.fields(cls)}
-    bad = sorted(set(values) - allowed)
-    if bad:
-        raise ValueError(f"unknown parameter(s) in [{table}]: {', '.join(bad)} "
-                         f"(allowed: {', '.join(sorted(allowed))})")
-    out = dict(values)
-    if "criteria" in out:
-        out["criteria"] = tuple(out["criteria"])
-    return out
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+        super().write_toml(path, "asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)")
 
 
 __all__ = ["Scene", "Physics", "Numerics", "FragmentationConfig", "CRITERIA"]

@@ -53,12 +53,14 @@ Defaults of the optional parameters:
 """
 from __future__ import annotations
 
+import dataclasses
 import math
-import tomllib
-from dataclasses import asdict, dataclass, fields
-from pathlib import Path
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
+
+from breakups.settings import Settings, number, read_toml, text
 
 RHO0 = 0
 TIL_A = 1
@@ -112,94 +114,63 @@ DEFAULT_DRY_FRICTION = 0.8
 OPTIONAL = ("melt_energy", "cs_floor_fraction", "cohesion", "internal_friction", "dry_friction")
 
 
+def _required(key: str):
+    """A required material parameter: a float > 0 in its unit of :data:`UNITS`."""
+    return number(dataclasses.MISSING, UNITS[key], low=0.0, low_open=True)
+
+
 @dataclass(frozen=True)
-class Material:
+class Material(Settings):
     """Parameters of one material, SI units; field names are the keys of ``[material]``.
 
-    Construct it directly, with :meth:`from_dict` or :meth:`from_toml`; every required
-    parameter must be finite and > 0 (ValueError naming it otherwise). Numbers are SI
-    (:data:`UNITS`); astropy Quantities of compatible units are converted.
+    Construct it directly, with :meth:`from_dict` or :meth:`from_toml`; every parameter must be
+    finite and > 0 (a ValueError names it otherwise). Numbers are SI (:data:`UNITS`); astropy
+    Quantities and strings with a unit ("2.7 g/cm3") are converted.
     """
 
-    density: float
-    bulk_modulus: float
-    tillotson_B: float
-    sublimation_energy: float
-    incipient_vaporization: float
-    complete_vaporization: float
-    shear_modulus: float
-    elasticity_limit: float
-    weibull_k: float
-    weibull_m: float
-    tillotson_a: float
-    tillotson_b: float
-    tillotson_alpha: float
-    tillotson_beta: float
-    name: str = "material"
-    melt_energy: float = DEFAULT_MELT_ENERGY
-    cs_floor_fraction: float = DEFAULT_CS_FLOOR_FRACTION
-    cohesion: float = DEFAULT_COHESION
-    internal_friction: float = DEFAULT_INTERNAL_FRICTION
-    dry_friction: float = DEFAULT_DRY_FRICTION
+    TABLE: ClassVar[str] = "material"
 
-    def __post_init__(self):
-        from fits.units import to_si
+    density: float = _required("density")
+    bulk_modulus: float = _required("bulk_modulus")
+    tillotson_B: float = _required("tillotson_B")
+    sublimation_energy: float = _required("sublimation_energy")
+    incipient_vaporization: float = _required("incipient_vaporization")
+    complete_vaporization: float = _required("complete_vaporization")
+    shear_modulus: float = _required("shear_modulus")
+    elasticity_limit: float = _required("elasticity_limit")
+    weibull_k: float = _required("weibull_k")
+    weibull_m: float = _required("weibull_m")
+    tillotson_a: float = _required("tillotson_a")
+    tillotson_b: float = _required("tillotson_b")
+    tillotson_alpha: float = _required("tillotson_alpha")
+    tillotson_beta: float = _required("tillotson_beta")
+    name: str = text("material")
+    melt_energy: float = number(DEFAULT_MELT_ENERGY, UNITS["melt_energy"], low=0.0, low_open=True)
+    cs_floor_fraction: float = number(DEFAULT_CS_FLOOR_FRACTION, low=0.0, high=1.0, low_open=True)
+    cohesion: float = number(DEFAULT_COHESION, UNITS["cohesion"], low=0.0, low_open=True)
+    internal_friction: float = number(DEFAULT_INTERNAL_FRICTION, low=0.0, low_open=True)
+    dry_friction: float = number(DEFAULT_DRY_FRICTION, low=0.0, low_open=True)
 
-        for key in REQUIRED + OPTIONAL:
-            value = getattr(self, key)
-            try:
-                value = to_si(value, UNITS[key], f"material parameter {key!r}")
-                value = float(value)
-            except ValueError as exc:
-                if "convertible" in str(exc):
-                    raise
-                raise ValueError(f"material parameter {key!r} must be a number, got {value!r}") from None
-            except TypeError:
-                raise ValueError(f"material parameter {key!r} must be a number, got {value!r}") from None
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"material parameter {key!r} must be finite and > 0 {UNITS[key]}, got {value!r}")
-            object.__setattr__(self, key, value)
+    def _check(self):
         if self.complete_vaporization <= self.incipient_vaporization:
             raise ValueError(
-                "material parameter 'complete_vaporization' must exceed 'incipient_vaporization' "
+                "material.complete_vaporization must exceed material.incipient_vaporization "
                 f"({self.complete_vaporization:g} <= {self.incipient_vaporization:g} J/kg)")
-        if self.cs_floor_fraction > 1.0:
-            raise ValueError(f"material parameter 'cs_floor_fraction' must be in (0, 1], got {self.cs_floor_fraction!r}")
         if self.cohesion >= self.elasticity_limit:
-            raise ValueError("material parameter 'cohesion' must be below 'elasticity_limit' "
+            raise ValueError("material.cohesion must be below material.elasticity_limit "
                              f"({self.cohesion:g} >= {self.elasticity_limit:g} Pa)")
-        object.__setattr__(self, "name", str(self.name))
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_dict(cls, d: dict) -> "Material":
-        """Build from a mapping with the ``[material]`` keys (unknown keys are an error)."""
-        known = {f.name for f in fields(cls)}
-        missing = [k for k in REQUIRED if k not in d]
-        if missing:
-            raise ValueError(f"material is missing parameter(s): {', '.join(missing)}")
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ValueError(f"unknown material parameter(s): {', '.join(unknown)} "
-                             f"(allowed: {', '.join(sorted(known))})")
-        return cls(**{k: d[k] for k in d})
-
-    @classmethod
     def from_toml(cls, path) -> "Material":
         """Read the ``[material]`` table of a TOML file (see data/basalt_sevecek2017.toml)."""
-        path = Path(path)
-        with path.open("rb") as fh:
-            doc = tomllib.load(fh)
+        doc, where = read_toml(path)
         if "material" not in doc:
-            raise ValueError(f"{path}: no [material] table")
+            raise ValueError(f"{where}: no [material] table")
         try:
             return cls.from_dict(doc["material"])
         except ValueError as exc:
-            raise ValueError(f"{path}: {exc}") from None
-
-    def to_dict(self) -> dict:
-        """The parameters as a plain dict (round-trips through :meth:`from_dict`)."""
-        return asdict(self)
+            raise ValueError(f"{where}: {exc}") from None
 
     # ------------------------------------------------------------------ derived
     @property

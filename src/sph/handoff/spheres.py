@@ -35,10 +35,12 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from fits.units import in_range, positive
+from breakups.settings import Settings, choice, flag, number
+from fits.units import positive
 
 from sph.handoff.bodies import G_SI, Bodies, sphere_radius
 from sph.handoff.contacts import CONTACT_RULES, merge_contacts
@@ -93,7 +95,7 @@ class HandoffCondition:
 
 
 @dataclass(frozen=True)
-class HandoffSettings:
+class HandoffSettings(Settings):
     """Options of the hand-off.
 
     vaporisation_energy
@@ -116,25 +118,16 @@ class HandoffSettings:
         the given mass-weighted quantile, must be below pressure_fraction * v_esc.
     """
 
-    vaporisation_energy: float = BASALT_U_CV
-    frame: str = "bodies"
-    merge_contacts: bool = True
-    contact_rule: str = "mutual"
-    crossing_times: float = 2.0
-    damage_tolerance: float = 0.01
-    pressure_fraction: float = 0.1
-    pressure_quantile: float = 0.99
+    TABLE: ClassVar[str] = "handoff"
 
-    def __post_init__(self):
-        positive(self.vaporisation_energy, "J/kg", "vaporisation_energy")
-        if self.frame not in ("bodies", "all"):
-            raise ValueError(f"frame must be 'bodies' or 'all', got {self.frame!r}")
-        if self.contact_rule not in CONTACT_RULES:
-            raise ValueError(f"contact_rule must be one of {CONTACT_RULES}, got {self.contact_rule!r}")
-        positive(self.crossing_times, "", "crossing_times")
-        positive(self.damage_tolerance, "", "damage_tolerance")
-        positive(self.pressure_fraction, "", "pressure_fraction")
-        in_range(self.pressure_quantile, "", "pressure_quantile", 0.0, 1.0)
+    vaporisation_energy: float = number(BASALT_U_CV, "J/kg", low=0.0, low_open=True)
+    frame: str = choice("bodies", ("bodies", "all"))
+    merge_contacts: bool = flag(True)
+    contact_rule: str = choice("mutual", CONTACT_RULES)
+    crossing_times: float = number(2.0, low=0.0, low_open=True)
+    damage_tolerance: float = number(0.01, low=0.0, low_open=True)
+    pressure_fraction: float = number(0.1, low=0.0, low_open=True)
+    pressure_quantile: float = number(0.99, low=0.0, high=1.0)
 
 
 @dataclass
