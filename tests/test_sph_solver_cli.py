@@ -12,6 +12,7 @@ def test_breakups_sph_runs_a_small_scene_and_writes_its_config(tmp_path, capsys)
     assert snap.config.scene.n_target == 300 and snap.config.scene.d_proj == 1000.0
     err = capsys.readouterr().err
     assert "steps" in err and "energy error" in err and "limited by" in err
+    assert "\r" not in err and "\nsph: 100% 0.01/0.01 s [" in err and " s/s, " in err  # log-file progress
 
 
 def test_bad_scene_is_rejected_before_any_work(tmp_path, capsys):

@@ -84,7 +84,8 @@ def evolve(config, *, seeds=None, output=None, progress: bool = False, resume: b
             if progress:
                 from breakups.progress import Progress
                 spec = cfg.spec
-                bar = Progress(total=(spec.t_end - spec.t_start) / YEAR, label=f"evolve seed {seed}", unit="yr")
+                bar = Progress(total=(spec.t_end - spec.t_start) / YEAR, label=f"evolve seed {seed}", unit="yr",
+                               count="steps")
                 cb = (lambda t, info, _b=bar, _t0=spec.t_start: _b.update((t - _t0) / YEAR, info))
             else:
                 cb = None

@@ -15,7 +15,6 @@ plot. --sensitivity adds a table of D_pb against albedo, completeness limit and 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 
@@ -112,7 +111,7 @@ def run(args) -> int:
 
     def fit(use, library):
         with Progress(total=max(args.bootstrap, 1), label="bootstrap", unit="replicates",
-                      enabled=not args.quiet and args.bootstrap > 0 and sys.stderr.isatty()) as bar:
+                      enabled=not args.quiet and args.bootstrap > 0) as bar:
             return invert(use, library, completeness, progress=bar, **options)
 
     if report is not None:

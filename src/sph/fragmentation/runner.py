@@ -188,8 +188,7 @@ class FragmentationRun:
         if progress:
             from breakups.progress import Progress
 
-            bar = Progress(total=t_end, label="sph", unit="s")
-            bar.update(s.t, force=True)
+            bar = Progress(total=t_end, label="sph", unit="s", start=s.t, count="steps")
 
         def on_step(solver, info):
             nonlocal last_ckpt
@@ -197,8 +196,7 @@ class FragmentationRun:
             self.pairs += solver.pair_count
             now = time.perf_counter()
             if bar is not None:
-                rate = self.steps_run / max(now - start, 1e-9)
-                bar.update(solver.t, info=f"| {rate:.2f} steps/s | dt {info.dt:.2e} s ({info.criterion})")
+                bar.update(solver.t, info=f"dt {info.dt:.2e} s ({info.criterion})")
             if any(abs(solver.t - t) <= 1e-9 * max(t, 1.0) for t in outputs):
                 self._write_output(solver.t)
             if self.paths is not None and now - last_ckpt > cfg.checkpoint_interval:

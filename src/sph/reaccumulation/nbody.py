@@ -1072,7 +1072,8 @@ class Reaccumulation:
                 self._shrink()
         last_ckpt = time.perf_counter()
         done_here = 0
-        bar = Progress(total=s.duration, label="reaccumulate", unit="s", enabled=self.progress)
+        bar = Progress(total=s.duration, label="reaccumulate", unit="s", start=self.t, count="steps",
+                       enabled=self.progress)
         try:
             while True:
                 finished = self.t >= s.duration * (1.0 - 1e-12)
@@ -1087,8 +1088,9 @@ class Reaccumulation:
                     if reason:
                         break
                     self.dt = s.step_at(self.t)
-                    bar.update(self.t, info=f"N={self.sim.N}+{self.ballistic['id'].size} "
-                                            f"escaped={len(self.escaped['id'])} merges={len(self.merges['t'])}")
+                    bar.update(self.t, steps=done_here,
+                               info=f"N={self.sim.N}+{self.ballistic['id'].size} "
+                                    f"escaped={len(self.escaped['id'])} merges={len(self.merges['t'])}")
                 if stop_after_steps is not None and done_here >= stop_after_steps:
                     bar.close()
                     return self._result("interrupted")
