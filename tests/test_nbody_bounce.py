@@ -1,4 +1,4 @@
-"""OpenSPH's merge-or-bounce collision model of the reaccumulation (sph.reaccumulation.nbody, collision_model
+"""OpenSPH's merge-or-bounce collision model of the reaccumulation (sph.reaccumulation.collisions, collision_model
 "merge_or_bounce"): analytic two-sphere cases (merge below the limit, a bounce above it with the
 restitution's energy loss, the spin limit, a receding overlap ignored), the bounce-then-merge
 sequence of two spheres falling together, and resume."""

@@ -46,7 +46,7 @@ def register(subparsers) -> None:
                          "(default mutual; see sph.handoff.contacts.contact_pairs)")
     nb.add_argument("--collision-model", choices=("merge", "merge_or_bounce"),
                     help="what a new contact in the N-body phase does: merge (default; the paper's "
-                         "perfect sticking) or merge_or_bounce (OpenSPH's; see sph.reaccumulation.nbody)")
+                         "perfect sticking) or merge_or_bounce (OpenSPH's; see sph.reaccumulation.collisions)")
     nb.add_argument("--dt", type=float, metavar="S", help="N-body time step [s] (overrides the preset)")
     nb.add_argument("--n-steps", type=int, metavar="N", help="number of N-body steps (overrides the preset)")
     p.add_argument("--config", metavar="TOML", help="full run configuration (as written to <out>/config.toml)")

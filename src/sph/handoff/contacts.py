@@ -15,7 +15,7 @@ from sph.handoff.bodies import G_SI, Bodies
 
 #: Contact rules: which overlapping pairs merge (at the hand-off and in the N-body phase).
 CONTACT_RULES = ("bound", "overlap", "mutual", "approaching")
-#: Their codes in the numba kernels (here and in :mod:`sph.reaccumulation.nbody`).
+#: Their codes in the numba kernels (here and in :mod:`sph.reaccumulation.exemptions`).
 RULE_CODES = {"overlap": 0, "bound": 1, "mutual": 2, "approaching": 3}
 
 

@@ -25,7 +25,7 @@ Q/Q*_D = 1.6 impact at N = 1e4), under "mutual" the fragments separate and reacc
 hand-off no pair that the rule merges is left in contact, which REBOUND's trajectory-based
 collision search would otherwise resolve one pair at a time (140-250 s for the first step
 of a touching 1e5 cloud); the overlapping pairs the rule lets pass are the N-body phase's
-exempt pairs (:mod:`sph.reaccumulation.nbody`).
+exempt pairs (:mod:`sph.reaccumulation.exemptions`).
 
 The input is a ``ParticleState`` (``sph.fragmentation.state``): x (N, 3), v (N, 3), m, rho, u, h, p, cs,
 S (N, 6), damage, body (0 target, 1 impactor), t. Any object with those attributes works.
