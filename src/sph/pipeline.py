@@ -29,11 +29,10 @@ from __future__ import annotations
 
 import datetime
 import json
-import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
@@ -63,7 +62,7 @@ class ImpactConfig(Settings):
 
     fragmentation: object | None = None
     handoff: HandoffSettings = table(HandoffSettings)
-    reaccumulation: ReaccumulationSettings = field(default_factory=ReaccumulationSettings)
+    reaccumulation: ReaccumulationSettings = table(ReaccumulationSettings)
     catalog: CatalogSettings = table(CatalogSettings)
 
     #: The tables of the stages after the fragmentation.
@@ -86,7 +85,7 @@ class ImpactConfig(Settings):
     def to_dict(self) -> dict:
         d = self.fragmentation.to_dict() if self.fragmentation is not None else {}
         d["handoff"] = self.handoff.to_dict()
-        d["reaccumulation"] = {k: v for k, v in self.reaccumulation.to_dict().items() if v is not None}
+        d["reaccumulation"] = self.reaccumulation.to_dict()
         d["catalog"] = self.catalog.to_dict()
         return d
 
@@ -99,11 +98,8 @@ class ImpactConfig(Settings):
             from sph.fragmentation.config import FragmentationConfig
 
             frag = FragmentationConfig.from_dict(d)
-        re = dict(mine.get("reaccumulation", {}))
-        if re.get("ballistic_factor") == "inf":  # written as a string before TOML files used tomli-w
-            re["ballistic_factor"] = math.inf
         return cls(fragmentation=frag, handoff=HandoffSettings.from_dict(mine.get("handoff", {})),
-                   reaccumulation=ReaccumulationSettings.from_dict(re),
+                   reaccumulation=ReaccumulationSettings.from_dict(mine.get("reaccumulation", {})),
                    catalog=CatalogSettings.from_dict(mine.get("catalog", {})))
 
     def to_toml(self) -> str:

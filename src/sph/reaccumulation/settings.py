@@ -9,12 +9,10 @@ models), :mod:`~sph.reaccumulation.exemptions` (the contact rule's exempt pairs)
 """
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
+from typing import ClassVar
 
-import numpy as np
-
-from fits.units import in_range, positive
+from breakups.settings import Settings, choice, integer, number
 from sph.handoff.bodies import G_SI
 from sph.handoff.contacts import CONTACT_RULES
 
@@ -22,7 +20,7 @@ COLLISION_MODELS = ("merge", "merge_or_bounce")
 
 
 @dataclass(frozen=True)
-class ReaccumulationSettings:
+class ReaccumulationSettings(Settings):
     """Numerics of the reaccumulation (Section 2.3). Times in s, lengths in m.
 
     dt, n_steps
@@ -66,59 +64,32 @@ class ReaccumulationSettings:
         Wall-clock seconds between checkpoints (when a checkpoint file is given).
     """
 
-    dt: float = 5.0
-    n_steps: int = 50_000
-    opening_angle: float = 0.5
-    G: float = G_SI
-    softening: float = 0.0
-    cutoff_factor: float = 20.0
-    cutoff_radius: float | None = None
-    contact_rule: str = "mutual"
-    collision_model: str = "merge"
-    merge_limit: float = 4.0
-    rotation_limit: float = 1.0
-    restitution_normal: float = 0.5
-    restitution_tangent: float = 1.0
-    ballistic_factor: float = 30.0
-    check_interval: int = 10
-    dt_max: float | None = None
-    dt_growth_time: float | None = None
-    quiet_time: float | None = None
-    seed: int = 1
-    checkpoint_interval: float = 300.0
+    TABLE: ClassVar[str] = "reaccumulation"
 
-    def __post_init__(self):
-        positive(self.dt, "s", "dt")
-        if int(self.n_steps) != self.n_steps or self.n_steps < 1:
-            raise ValueError(f"n_steps must be an integer >= 1, got {self.n_steps!r}")
-        in_range(self.opening_angle, "rad", "opening_angle", 0.0, 2.0)
-        positive(self.G, "m3/(kg s2)", "G")
-        in_range(self.softening, "m", "softening", 0.0, np.inf)
-        positive(self.cutoff_factor, "", "cutoff_factor")
-        if self.cutoff_radius is not None:
-            positive(self.cutoff_radius, "m", "cutoff_radius")
-        if self.contact_rule not in CONTACT_RULES:
-            raise ValueError(f"contact_rule must be one of {CONTACT_RULES}, got {self.contact_rule!r}")
-        if self.collision_model not in COLLISION_MODELS:
-            raise ValueError(f"collision_model must be one of {COLLISION_MODELS}, got {self.collision_model!r}")
-        positive(self.merge_limit, "", "merge_limit")
-        in_range(self.rotation_limit, "", "rotation_limit", 0.0, np.inf)
-        in_range(self.restitution_normal, "", "restitution_normal", 0.0, 1.0)
-        in_range(self.restitution_tangent, "", "restitution_tangent", 0.0, 1.0)
-        if not self.ballistic_factor > 1.0:
-            raise ValueError(f"ballistic_factor must be > 1 (in units of v_esc) or inf, got {self.ballistic_factor!r}")
-        if int(self.check_interval) != self.check_interval or self.check_interval < 1:
-            raise ValueError(f"check_interval must be an integer >= 1, got {self.check_interval!r}")
-        if self.dt_max is not None:
-            positive(self.dt_max, "s", "dt_max")
-            if self.dt_max < self.dt:
-                raise ValueError(f"dt_max must be >= dt = {self.dt:g} s, got {self.dt_max:g}")
-            positive(self.dt_growth_time if self.dt_growth_time is not None else 1.0, "s", "dt_growth_time")
-        if self.quiet_time is not None:
-            positive(self.quiet_time, "s", "quiet_time")
-        if int(self.seed) != self.seed or not 0 <= self.seed < 2 ** 32:
-            raise ValueError(f"seed must be an integer in [0, 2^32), got {self.seed!r}")
-        positive(self.checkpoint_interval, "s", "checkpoint_interval")
+    dt: float = number(5.0, "s", low=0.0, low_open=True)
+    n_steps: int = integer(50_000, low=1)
+    opening_angle: float = number(0.5, "rad", low=0.0, high=2.0)
+    G: float = number(G_SI, "m3/(kg s2)", low=0.0, low_open=True)
+    softening: float = number(0.0, "m", low=0.0)
+    cutoff_factor: float = number(20.0, low=0.0, low_open=True)
+    cutoff_radius: float | None = number(None, "m", low=0.0, low_open=True, optional=True)
+    contact_rule: str = choice("mutual", CONTACT_RULES)
+    collision_model: str = choice("merge", COLLISION_MODELS)
+    merge_limit: float = number(4.0, low=0.0, low_open=True)
+    rotation_limit: float = number(1.0, low=0.0)
+    restitution_normal: float = number(0.5, low=0.0, high=1.0)
+    restitution_tangent: float = number(1.0, low=0.0, high=1.0)
+    ballistic_factor: float = number(30.0, low=1.0, low_open=True, allow_inf=True)
+    check_interval: int = integer(10, low=1)
+    dt_max: float | None = number(None, "s", low=0.0, low_open=True, optional=True)
+    dt_growth_time: float | None = number(None, "s", low=0.0, low_open=True, optional=True)
+    quiet_time: float | None = number(None, "s", low=0.0, low_open=True, optional=True)
+    seed: int = integer(1, low=0, high=2**32 - 1)
+    checkpoint_interval: float = number(300.0, "s", low=0.0, low_open=True)
+
+    def _check(self):
+        if self.dt_max is not None and self.dt_max < self.dt:
+            raise ValueError(f"reaccumulation.dt_max must be >= dt = {self.dt:g} s, got {self.dt_max:g}")
 
     @property
     def duration(self) -> float:
@@ -131,17 +102,6 @@ class ReaccumulationSettings:
             return self.dt
         t_grow = self.dt_growth_time if self.dt_growth_time is not None else 200.0 * self.dt
         return min(self.dt_max, self.dt * max(1.0, t / t_grow))
-
-    def to_dict(self) -> dict:
-        return {k: v for k, v in dataclasses.asdict(self).items()}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "ReaccumulationSettings":
-        allowed = {f.name for f in dataclasses.fields(cls)}
-        bad = sorted(set(d) - allowed)
-        if bad:
-            raise ValueError(f"unknown reaccumulation setting(s) {', '.join(bad)} (allowed: {', '.join(sorted(allowed))})")
-        return cls(**d)
 
     def physics_key(self) -> dict:
         """The settings that change the result (all but the checkpoint cadence)."""
