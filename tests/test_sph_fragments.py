@@ -108,7 +108,7 @@ def test_drucker_prager_needs_damaged_yield_and_is_a_named_choice():
         Physics(yield_criterion="drucker_prager", damaged_yield=False)
     with pytest.raises(ValueError, match="physics.yield_criterion"):
         Physics(yield_criterion="mohr_coulomb")
-    with pytest.raises(ValueError, match="'cohesion' must be below"):
+    with pytest.raises(ValueError, match="material.cohesion must be below material.elasticity_limit"):
         type(MAT)(**{**MAT.to_dict(), "cohesion": 4e9})
 
 

@@ -40,7 +40,7 @@ def test_projectile_from_energy_ratio():
 @pytest.mark.parametrize("make, match", [
     (lambda: Scene(d_proj=1e3, phi=90.0), r"scene.phi must be in \[0, 90\)"),
     (lambda: Scene(d_proj=1e3, phi=-1.0), r"scene.phi"),
-    (lambda: Scene(d_proj=-5.0), r"scene.d_proj must be > 0 \[m\], got -5"),
+    (lambda: Scene(d_proj=-5.0), r"scene.d_proj must be finite and > 0 m, got -5"),
     (lambda: Scene(d_proj=1e3, D_pb=0.0), r"scene.D_pb"),
     (lambda: Scene(d_proj=1e3, n_target=0), r"scene.n_target must be an integer >= 1"),
     (lambda: Scene(d_proj=1e3, q_ratio=1.0), r"exactly one of d_proj"),

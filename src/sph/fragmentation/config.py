@@ -72,8 +72,8 @@ class Scene(Settings):
     q_ratio: float | None = number(None, low=0.0, low_open=True, optional=True)
     q_eff_ratio: float | None = number(None, low=0.0, low_open=True, optional=True)
     n_target: int = integer(100_000, low=1)
-    n_impactor: int | None = integer(None, low=IMPACTOR_PARTICLE_FLOOR, optional=True)
-    impactor_min_particles: int = integer(100, low=IMPACTOR_PARTICLE_FLOOR)
+    n_impactor: int | None = integer(None, low=1, optional=True)
+    impactor_min_particles: int = integer(100, low=1)
     qd_star_law: str = text("benz_asphaug_1999")
     lattice: str = choice("random", LATTICES)
     placement: str = choice("line_of_centres", PLACEMENTS)
@@ -83,6 +83,11 @@ class Scene(Settings):
         if len(given) != 1:
             raise ValueError("scene: give exactly one of d_proj [m], q_ratio (Q/Q*_D) or "
                              f"q_eff_ratio (Q_eff/Q*_D); got {given or 'none'}")
+        for name in ("n_impactor", "impactor_min_particles"):
+            n = getattr(self, name)
+            if n is not None and n < IMPACTOR_PARTICLE_FLOOR:
+                raise ValueError(f"scene.{name} must be an integer >= {IMPACTOR_PARTICLE_FLOOR} (fewer particles do "
+                                 f"not resolve the projectile), got {n}")
         if self.d_proj is not None and self.d_proj > self.D_pb:
             raise ValueError(f"scene.d_proj must be in (0, D_pb = {self.D_pb:g}] m, got {self.d_proj:g}")
         if self.q_ratio is not None or self.q_eff_ratio is not None:
