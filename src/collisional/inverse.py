@@ -884,6 +884,8 @@ def plot_inversion(result: InversionResult, path: Path, *, top: int = 3) -> Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from breakups.plotting import log_axes
+
     obs = result.observed
     fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=120)
     full = result.observed_all if result.observed_all is not None else obs
@@ -907,8 +909,9 @@ def plot_inversion(result: InversionResult, path: Path, *, top: int = 3) -> Path
             ax.plot([res / 1e3], [fam.curve.number(res)], marker="o", ms=4, mfc="none", color=colours[k % len(colours)])
     ax.plot([], [], marker="o", ms=4, mfc="none", ls="none", color="0.3",
             label="smallest resolved model body (below: extrapolated)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    if len(result.ranked) > top:
+        ax.plot([], [], ls="none", label=f"{len(result.ranked) - top} worse-fitting runs: not drawn")
+    log_axes(ax)
     ax.set_xlim(d_lo / 1e3, 1.3 * max(obs.diameter[0], max(result.model(k).largest_remnant
                                                            for k in range(min(top, len(result.ranked))))) / 1e3)
     ax.set_ylim(0.7, 3.0 * full.number[np.searchsorted(-full.diameter, -d_lo, side="right") - 1])

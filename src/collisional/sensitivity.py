@@ -107,7 +107,8 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import matplotlib.ticker
+
+    from breakups.plotting import log_axes
 
     fig, axes = plt.subplots(1, 2, figsize=(9.6, 4.2), dpi=120, sharey=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -135,9 +136,7 @@ def plot_sensitivity(rows, albedo: float, completeness: float, path, published=P
     axes[0].set_xlabel("geometric albedo p_V (completeness fixed in H)")
     axes[1].set_xlabel(f"completeness limit [km] (p_V = {albedo:g})")
     axes[0].set_ylabel("D_pb [km]")
-    axes[1].set_xscale("log")
-    axes[1].xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
-    axes[1].xaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+    log_axes(axes[1], "x")
     axes[0].legend(fontsize=7, loc="upper right")
     fig.tight_layout()
     from breakups.atomic import save_figure

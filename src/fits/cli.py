@@ -52,6 +52,8 @@ def plot_relation(relation, path, table=None) -> None:
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from breakups.plotting import log_axes
+
     x = np.logspace(-2, np.log10(20.0), 300)
     panels = [("slope", "q"), ("constant", "c"), ("largest_remnant", "M_lr / M_tot"),
               ("largest_fragment", "M_lf / M_tot")]
@@ -61,17 +63,25 @@ def plot_relation(relation, path, table=None) -> None:
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(PAPER_V_IMP)))
     col = 4 if relation.abscissa == "Q_eff/Q*_D" else 3
     for ax, (method, label) in zip(axes, panels):
+        extrapolated = False
         for v, colour in zip(PAPER_V_IMP, colours):
-            ax.plot(x, getattr(relation, method)(x, v), color=colour, label=f"{v / 1e3:g} km/s")
+            y = np.asarray(getattr(relation, method)(x, v), float)
+            if method == "largest_remnant":  # dotted where the relation has no largest remnant
+                lr = relation.has_largest_remnant(x, v)
+                extrapolated |= not np.all(lr)
+                ax.plot(x, np.where(lr, np.nan, y), ":", color=colour, lw=1.0)
+                y = np.where(lr, y, np.nan)
+            ax.plot(x, y, color=colour, label=f"{v / 1e3:g} km/s")
             if table is not None and method != "constant":
                 rows = table[table[:, 1] == v]
                 y = rows[:, {"slope": 7, "largest_remnant": 5, "largest_fragment": 6}[method]]
                 ax.plot(rows[:, col], y, "x", color=colour, ms=4)
-        ax.set_xscale("log")
-        if method.startswith("largest"):
-            ax.set_yscale("log")
+        log_axes(ax, "xy" if method.startswith("largest") else "x")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+        if extrapolated:
+            ax.legend(handles=[ax.plot([], [], ":", color="0.4")[0]], fontsize=7, loc="lower left",
+                      labels=["dotted: no largest remnant (M_lr <= M_lf)"])
     axes[0].legend(fontsize=7, ncol=5, loc="lower center")
     axes[0].set_title(f"{relation.name}: curves per speed, crosses at the paper's grid (D_pb = 10 km)", fontsize=9)
     axes[-1].set_xlabel(relation.abscissa)

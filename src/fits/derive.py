@@ -440,6 +440,8 @@ def format_comparison(fits) -> str:
 
 _PANELS = (("m_lr", "largest_remnant", "M_lr / M_pb", "Mlr"), ("m_lf", "largest_fragment", "M_lf / M_pb", "Mlf"),
            ("q", "slope", "q", "q"))
+#: what a finished run without a value in a column of the summary lacks
+_MISSING = {"m_lr": "a largest remnant", "m_lf": "a fragment besides the largest remnant", "q": "a fitted q"}
 
 
 def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
@@ -458,6 +460,7 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
     import matplotlib.pyplot as plt
 
     import breakups
+    from breakups.plotting import log_axes
     from breakups.summary import read_summary
     from fits import relations
 
@@ -475,23 +478,28 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
             ax.plot(xs, getattr(rel, method)(xs, v), color=colour, lw=0.8)
             sel = done & (s["v_imp"] == v)
             ax.plot(s["q_eff_ratio"][sel], s[col][sel], "o", color=colour, ms=4, label=f"{v / 1e3:g} km/s")
+        ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
         if digitised is not None:
             px, py = np.loadtxt(Path(digitised) / f"sevecek2017_Fig4_{dat}.dat")[1:].T  # row 1: calibration
             ax.plot(px, py, "s", mfc="none", color="0.4", ms=4, label="Fig. 4 (digitised)")
-            ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
             if np.any(ours):
                 distances[col] = fig4_distance(s["q_eff_ratio"][ours], s[col][ours], px, py, log_y=log_y)
+        notes = []
         if col == "m_lf" and floor is not None:
-            ax.legend(handles=[ax.axhline(floor, color="0.5", ls=":", lw=1,
-                                          label=f"{LF_MIN_PARTICLES} particles: not fitted below")],
-                      fontsize=7, loc="lower right")
-        ax.set_xscale("log")
-        if log_y:
-            ax.set_yscale("log")
+            notes.append(ax.axhline(floor, color="0.5", ls=":", lw=1,
+                                    label=f"{LF_MIN_PARTICLES} particles: not fitted below"))
+        missing = np.count_nonzero(done & ~ours)
+        if missing:
+            notes.append(ax.plot([], [], ls="none", label=f"{missing} runs without {_MISSING[col]}: not drawn")[0])
+        if col != "m_lr" and notes:
+            ax.legend(handles=notes, fontsize=7, loc="lower right")
+        log_axes(ax, "xy" if log_y else "x")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=3)
-    axes[0].set_title(f"{Path(summary)}: {np.count_nonzero(done)} runs; curves: {rel.name} "
+    unfinished = f" ({np.count_nonzero(~done)} unfinished, not drawn)" if np.any(~done) else ""
+    where = Path(summary).parent.name + "/" + Path(summary).name
+    axes[0].set_title(f"{where}: {np.count_nonzero(done)} runs{unfinished}\ncurves: {rel.name} "
                       f"(breakups {breakups.__version__})", fontsize=8)
     axes[-1].set_xlabel("Q_eff / Q*_D")
     fig.tight_layout()
@@ -562,6 +570,7 @@ def plot_grid_sfds(directory, path, durda=None, *, phi=45.0, d_scale=10.0, law="
 
     import breakups
     from breakups.atomic import save_figure
+    from breakups.plotting import log_axes
     from fits.energy import impact_energy, qd_star
 
     runs = grid_sfds(directory, phi=phi)
@@ -586,8 +595,7 @@ def plot_grid_sfds(directory, path, durda=None, *, phi=45.0, d_scale=10.0, law="
                         label=f"{run.name}, Q/Q*_D = {qd:.2g}")
                 match.update(durda=run.name, durda_q_ratio=qd)
             matches.append(match)
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+        log_axes(ax)
         ax.set_ylabel("N(>D)")
         ax.set_title(f"d_proj = {d / 1e3:.3g} km", fontsize=8)
         ax.grid(alpha=0.3, which="both")

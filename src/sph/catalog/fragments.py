@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from fits.units import in_range, positive
+from sph.catalog import plots
 
 CATALOG_FORMAT = "asteroid-breakups fragment catalog"
 SCHEMA_VERSION = 1
@@ -419,84 +420,20 @@ class Catalog:
 
     # -- plots ---------------------------------------------------------------------------------
     def plot_sfd(self, path) -> Path:
-        """PNG of the cumulative SFD N(>=D) with the largest remnant marked and the fits."""
-        plt = _pyplot()
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
-        sfd = self.sfd()
-        ax.step(sfd.diameter / 1e3, sfd.number, where="post", color="k", lw=1.2, label="fragments")
-        if self.largest_remnant_exists:
-            ax.plot(self.diameter[0] / 1e3, 1, "o", color="tab:red", label="largest remnant")
-        f = self.fits()
-        grid = np.logspace(np.log10(sfd.diameter[-1]), np.log10(sfd.diameter[0]), 200)
-        if not isinstance(f["power_law"], str):
-            p = f["power_law"]
-            g = grid[(grid >= p.d_min) & (grid <= p.d_max)]
-            ax.plot(g / 1e3, p(g), "--", color="tab:blue", label=f"Eq. (15): q = {p.q:.2f}")
-        if not isinstance(f["two_slope"], str):
-            p = f["two_slope"]
-            with np.errstate(over="ignore"):
-                y = p(grid)
-            y = np.where(np.isfinite(y), y, np.nan)  # a fit with extreme slopes overflows off the data
-            ax.plot(grid / 1e3, y, ":", color="tab:green",
-                    label=f"Eqs. (16-17): q1 = {p.q1:.2f}, q2 = {p.q2:.2f}")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_ylim(0.5, 2.0 * float(sfd.number.max()))  # the fits' curves may run far off the data
-        ax.set_xlabel("D [km]")
-        ax.set_ylabel("N(>D)")
-        ax.set_title(f"{self.n_fragments} fragments, M_lr/M_tot = {self.largest_remnant_fraction:.3g}", fontsize=9)
-        ax.legend(fontsize=7)
-        return _save(fig, path)
+        """PNG of the cumulative SFD, the largest remnant and the sound fits (:func:`sph.catalog.plots.plot_sfd`)."""
+        return plots.plot_sfd(self, path)
 
     def plot_speeds(self, path) -> Path:
-        """PNG of the histogram of ejection speeds (Fig. 2), barycentric, outliers removed."""
-        plt = _pyplot()
-        edges, counts = self.speed_histogram()
-        fig, ax = plt.subplots(figsize=(5.5, 4.2))
-        ax.stairs(counts, edges, color="k")
-        v_esc = self.meta.get("v_esc")
-        if v_esc:
-            ax.axvline(v_esc, color="tab:red", ls="--", label=f"v_esc = {v_esc:.3g} m/s")
-            ax.legend(fontsize=8)
-        ax.set_xscale("log")
-        ax.set_xlabel("v_ej [m/s]")
-        ax.set_ylabel("dN")
-        ax.set_title(f"ejection speeds (v <= {self.settings.v_cut:g} m/s, LR excluded)", fontsize=9)
-        return _save(fig, path)
+        """PNG of the histogram of ejection speeds, Fig. 2 (:func:`sph.catalog.plots.plot_speeds`)."""
+        return plots.plot_speeds(self, path)
 
     def plot_angles(self, path) -> Path:
-        """PNG polar histogram of the velocity directions in the impact plane (Fig. 3)."""
-        plt = _pyplot()
-        edges, counts = self.angle_histogram()
-        fig = plt.figure(figsize=(4.8, 4.8))
-        ax = fig.add_subplot(projection="polar")
-        ax.bar(np.radians(edges[:-1]), counts, width=np.radians(np.diff(edges)), align="edge",
-               color="tab:blue", edgecolor="k", lw=0.3)
-        ax.set_title(f"directions in the impact plane ({self.settings.angle_bin:g} deg bins; 180 deg = projectile)",
-                     fontsize=9)
-        return _save(fig, path)
+        """PNG polar histogram of the directions in the impact plane (:func:`sph.catalog.plots.plot_angles`)."""
+        return plots.plot_angles(self, path)
 
     def plot_all(self, prefix) -> list[Path]:
-        """The three PNGs: <prefix>_sfd.png, <prefix>_speeds.png, <prefix>_angles.png."""
-        prefix = str(prefix)
-        return [self.plot_sfd(prefix + "_sfd.png"), self.plot_speeds(prefix + "_speeds.png"),
-                self.plot_angles(prefix + "_angles.png")]
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path) -> Path:
-    from breakups.atomic import save_figure
-
-    fig.tight_layout()
-    return save_figure(fig, path, dpi=120)
+        """<prefix>_sfd.png, <prefix>_speeds.png, <prefix>_angles.png (:func:`sph.catalog.plots.plot_all`)."""
+        return plots.plot_all(self, prefix)
 
 
 # ---------------------------------------------------------------------------------------------
