@@ -523,7 +523,9 @@ class Reaccumulation:
                             self.write_checkpoint()
                             last_ckpt = time.perf_counter()
                     reason = self._stop_reason()
-                    if reason:
+                    if reason:  # the last line of the bar says why the run ended where it did
+                        bar.update(self.t, steps=done_here,
+                                   info="done" if reason == "duration" else f"stopped early: {reason}")
                         break
                     self.dt = s.step_at(self.t)
                     bar.update(self.t, steps=done_here,
