@@ -168,7 +168,7 @@ CASES = [
     ("evolve {d}/evolve_unknown.toml --no-progress", ["{d}/evolve_unknown.toml", "unknown key(s) bins in [grid]", "allowed"]),
     ("evolve {d}/evolve_negative.toml --no-progress", ["{d}/evolve_negative.toml", "grid.d_max", "> 0"]),
     ("evolve {d}/evolve_relation.toml --no-progress", ["{d}/evolve_relation.toml", "unknown relation 'nope2020'", "available"]),
-    ("evolve {d}/invalid.toml --no-progress", ["{d}/invalid.toml", "invalid TOML"]),
+    ("evolve {d}/invalid.toml --no-progress", ["{d}/invalid.toml", "not valid TOML"]),
     ("evolve {d}/catalog.h5 --no-progress", ["{d}/catalog.h5", "not a text file", "TOML configuration"]),
     ("evolve {d}/evolve.toml --no-progress --n-seeds 0", ["--n-seeds", ">= 1"]),
     ("evolve {d}/evolve.toml --no-progress --output {d}/catalog.h5", ["{d}/catalog.h5", "fragment catalog", "collisional run file"]),

@@ -24,13 +24,12 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from breakups.inputs import read_text
+from breakups.settings import read_toml
 from collisional.bins import sphere_diameter, sphere_mass
 from collisional.family import SyntheticFamily
 from fits.units import in_range, positive, to_si
@@ -78,7 +77,7 @@ def _background(background, base_dir):
         path = Path(background)
         if not path.is_file():
             raise FileNotFoundError(f"background config {str(path)!r} does not exist")
-        return tomllib.loads(read_text(path, "a TOML background configuration")), path.resolve().parent
+        return read_toml(path, "a TOML background configuration")[0], path.resolve().parent
     if isinstance(background, dict):
         return copy.deepcopy(background), Path(base_dir) if base_dir is not None else Path.cwd()
     raise ValueError(f"background must be a TOML path or a dict, got {type(background).__name__}")

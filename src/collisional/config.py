@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from breakups.inputs import read_text
-from breakups.settings import check_integer, check_keys, quantity  # noqa: F401  (quantity: public here too)
+from breakups.settings import check_integer, check_keys, quantity, read_toml  # noqa: F401  (quantity: public here too)
 from fits.units import positive
 from collisional import boulder
 from collisional.bins import Grid
@@ -81,11 +80,7 @@ def load_config(config, *, base_dir=None) -> RunConfig:
         path = Path(config)
         if not path.is_file():
             raise FileNotFoundError(f"config file not found: {path}")
-        import tomllib
-        try:
-            raw = tomllib.loads(read_text(path, "a TOML configuration"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{path}: invalid TOML ({exc})") from None
+        raw, _ = read_toml(path)
         base = path.resolve().parent
         try:
             return _build(raw, base)

@@ -108,14 +108,14 @@ def resolution_floor(summary, lf_min_particles: int = LF_MIN_PARTICLES) -> float
     """The smallest resolved M_lf/M_pb of a sweep: ``lf_min_particles`` target particles,
     lf_min_particles / n_target with n_target from the grid.toml that ``breakups sweep`` writes
     next to its summary.csv; None where there is none (a table, or a summary without its grid)."""
-    import tomllib
+    from breakups.settings import read_toml
 
     if isinstance(summary, Mapping):
         return None
     grid = Path(summary).with_name("grid.toml")
     if not grid.is_file():
         return None
-    n_target = tomllib.loads(grid.read_text()).get("run", {}).get("n_target")
+    n_target = read_toml(grid, "a TOML grid file")[0].get("run", {}).get("n_target")
     return None if n_target is None else lf_min_particles / float(n_target)
 
 
