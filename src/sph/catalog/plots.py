@@ -106,7 +106,7 @@ def speeds_figure(catalog):
     if v_esc:
         ax.axvline(v_esc, color="tab:red", ls="--", label=f"v_esc = {v_esc:.3g} m/s")
     ax.plot([], [], ls="none", label=f"left out: {_left_out(catalog)}")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")  # the slow end is empty: ejecta leave near v_esc and faster
     log_axes(ax, "x")
     ax.set_xlabel("v_ej [m/s]")
     ax.set_ylabel("dN (fragments per bin)")
