@@ -263,6 +263,8 @@ class Settings:
     """
 
     TABLE: ClassVar[str] = ""
+    #: The ``#`` line that opens the TOML text of :meth:`to_toml` ("" for none).
+    HEADER: ClassVar[str] = ""
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -307,9 +309,10 @@ class Settings:
             raise ValueError(f"{where} is missing key(s): {', '.join(missing)}")
         return cls(**d)
 
-    def to_toml(self, header: str = "") -> str:
-        """The complete settings as TOML text (tomli-w), after an optional ``#`` header line."""
-        return to_toml(self.to_dict(), header)
+    def to_toml(self, header: str | None = None) -> str:
+        """The complete settings as TOML text (tomli-w), after the ``#`` line ``header``
+        (default :attr:`HEADER`)."""
+        return to_toml(self.to_dict(), self.HEADER if header is None else header)
 
     @classmethod
     def from_toml(cls, source):
@@ -320,9 +323,12 @@ class Settings:
         except (ValueError, TypeError) as exc:
             raise ValueError(f"{where}: {exc}") from None
 
-    def write_toml(self, path, header: str = "") -> Path:
+    def write_toml(self, path, header: str | None = None) -> Path:
         """Write :meth:`to_toml` atomically."""
-        return write_toml(path, self.to_dict(), header)
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            tmp.write_text(self.to_toml(header))
+        return path
 
     def replace(self, **changes):
         return dataclasses.replace(self, **changes)
@@ -353,14 +359,6 @@ def to_toml(doc: dict, header: str = "") -> str:
     return (f"# {header}\n\n" if header else "") + text_
 
 
-def write_toml(path, doc: dict, header: str = "") -> Path:
-    """Write :func:`to_toml` of ``doc`` to ``path`` atomically."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        tmp.write_text(to_toml(doc, header))
-    return path
-
-
 def _plain(obj):
     if isinstance(obj, dict):
         return {str(k): _plain(v) for k, v in obj.items() if v is not None}
@@ -372,5 +370,4 @@ def _plain(obj):
 
 
 __all__ = ["Settings", "Spec", "check_choice", "check_flag", "check_integer", "check_keys", "check_number",
-           "choice", "flag", "integer", "number", "numbers", "quantity", "read_toml", "table", "text", "to_toml",
-           "write_toml"]
+           "choice", "flag", "integer", "number", "numbers", "quantity", "read_toml", "table", "text", "to_toml"]

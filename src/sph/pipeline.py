@@ -65,6 +65,7 @@ class ImpactConfig(Settings):
     reaccumulation: ReaccumulationSettings = table(ReaccumulationSettings)
     catalog: CatalogSettings = table(CatalogSettings)
 
+    HEADER: ClassVar[str] = "asteroid-breakups: impact run configuration (SI units, angles in deg)"
     #: The tables of the stages after the fragmentation.
     STAGE_TABLES: ClassVar[tuple] = ("handoff", "reaccumulation", "catalog")
 
@@ -101,9 +102,6 @@ class ImpactConfig(Settings):
         return cls(fragmentation=frag, handoff=HandoffSettings.from_dict(mine.get("handoff", {})),
                    reaccumulation=ReaccumulationSettings.from_dict(mine.get("reaccumulation", {})),
                    catalog=CatalogSettings.from_dict(mine.get("catalog", {})))
-
-    def to_toml(self) -> str:
-        return super().to_toml("asteroid-breakups: impact run configuration (SI units, angles in deg)")
 
 
 def paper_reaccumulation(**changes) -> ReaccumulationSettings:
@@ -217,9 +215,7 @@ def run_impact(config: ImpactConfig, directory, *, resume: bool = False, progres
             raise ValueError(f"cannot resume in {d}: it holds a run of a different configuration "
                              f"(see {cfg_path}); use another directory or the same configuration")
     else:
-        tmp = cfg_path.with_name("config.toml.tmp")
-        tmp.write_text(config.to_toml())
-        os.replace(tmp, cfg_path)
+        config.write_toml(cfg_path)
     status = _Status(d / "run.json", config, resume)
     if not resume:  # a fresh run: old products must not be mistaken for this run's
         for name in ("impact.h5", "impact.checkpoint.h5", "handoff.h5", "reaccumulation.checkpoint.h5",

@@ -273,6 +273,7 @@ class FragmentationConfig(Settings):
     seed: int = integer(0, low=0, high=2**63 - 1)
     checkpoint_interval: float = number(300.0, "s", low=0.0, low_open=True)
 
+    HEADER: ClassVar[str] = "asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)"
     #: The run-control fields, written to the ``[run]`` table.
     RUN: ClassVar[tuple] = ("t_handoff", "output_times", "seed", "checkpoint_interval")
 
@@ -300,13 +301,6 @@ class FragmentationConfig(Settings):
             if name in doc:
                 tables[name] = sub.from_dict(doc[name])
         return cls(**tables, **run)
-
-    def to_toml(self) -> str:
-        """The complete configuration as TOML text."""
-        return super().to_toml("asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)")
-
-    def write_toml(self, path) -> None:
-        super().write_toml(path, "asteroid-breakups: fragmentation-phase configuration (SI units, angles in deg)")
 
 
 __all__ = ["Scene", "Physics", "Numerics", "FragmentationConfig", "CRITERIA"]
