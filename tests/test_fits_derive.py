@@ -29,6 +29,21 @@ def test_refit_recovers_injected_coefficients():
     assert err(res.relation) < 0.5 * err(paper)
 
 
+def test_refit_from_several_starts_leaves_the_plateau_of_eq23():
+    """Eq. (23) is flat in lr_b once 56 exp(-lr_b v) has vanished: a fit started there stays there
+    (lr_b = 1000), and one started also from the paper's coefficients keeps the better minimum."""
+    truth = Sevecek2017Coefficients(lr_a=0.29, lr_b=1.43)
+    rel, rng = Sevecek2017(truth), np.random.default_rng(1)
+    x = 10 ** rng.uniform(-2, 1.3, 120)
+    v = rng.choice([3e3, 4e3, 5e3, 6e3, 7e3], x.size)
+    lr = np.where(rel.has_largest_remnant(x, v), rel.largest_remnant(x, v), np.nan) * 10 ** rng.normal(0, 0.01, x.size)
+    plateau = Sevecek2017Coefficients(lr_a=0.38, lr_b=1e3)
+    stuck = refit_sevecek2017(x, v, largest_remnant=lr, start=plateau).relation.coefficients
+    assert stuck.lr_b == pytest.approx(1e3)
+    got = refit_sevecek2017(x, v, largest_remnant=lr, start=[plateau, Sevecek2017Coefficients()]).relation.coefficients
+    assert got.lr_a == pytest.approx(0.29, rel=0.03) and got.lr_b == pytest.approx(1.43, rel=0.03)
+
+
 def test_refit_partial_and_errors():
     x, v = np.logspace(-2, 1, 10), np.full(10, 5e3)
     res = refit_sevecek2017(x, v, slope=Sevecek2017().slope(x, v))
@@ -321,3 +336,92 @@ def test_unresolved_largest_fragments_are_left_out_of_eq24(tmp_path):
     assert any(abs(getattr(polluted.relation.coefficients, n) / getattr(truth, n) - 1) > 0.25
                for n in ("lf_a", "lf_b", "lf_c"))  # the floor pulls the unfloored fit off
     assert derive_from_summary(path, lf_floor=None).relation.coefficients == polluted.relation.coefficients
+
+
+def _at_another_resolution(directory, summary, n_target, names, dex=0.0, dq=0.0):
+    """The runs ``names`` of ``summary`` again, in a sweep directory of n_target: masses moved by
+    ``dex``, q by ``dq``; the last of them failed there."""
+    from breakups.summary import COLUMNS, read_summary, write_summary
+
+    s = read_summary(summary)
+    rows = [{k: s[k][i].item() for k in COLUMNS} for i in range(s["name"].size) if s["name"][i] in names]
+    for r in rows:
+        r.update(m_lr=r["m_lr"] * 10 ** dex, m_lf=r["m_lf"] * 10 ** dex, q=r["q"] + dq)
+        if r["name"] == names[-1]:
+            r["status"] = "failed"
+    directory.mkdir()
+    write_summary(directory / "summary.csv", rows)
+    (directory / "grid.toml").write_text(f"[run]\nn_target = {n_target}\n")
+    return directory / "summary.csv"
+
+
+def test_resolution_shifts_match_runs_by_name_and_measure_the_move(tmp_path):
+    """The resolution error bars: each run finished in both sweeps, its M_lr and M_lf moved by
+    log10(other / ours) [dex] and q by other - ours; a run failed on either side is left out, a
+    same-named run of another scene is an error."""
+    from fits.derive import resolution_shifts, resolution_table, sweep_resolution
+
+    low = synthetic_summary(tmp_path / "summary.csv", Sevecek2017Coefficients(), 0.02)
+    (tmp_path / "grid.toml").write_text("[run]\nn_target = 10000\n")
+    names = ["d293.0_v5000.0_phi45.0", "d1848.0_v5000.0_phi45.0", "d736.0_v3000.0_phi15.0"]
+    high = _at_another_resolution(tmp_path / "high", low, 100_000, names, dex=-0.125, dq=-0.5)
+    assert sweep_resolution(low) == 10_000 and sweep_resolution(high) == 100_000
+    shifts = resolution_shifts(low, high)
+    assert [r["name"] for r in shifts] == names[:2]  # names[2] failed at 1e5
+    for r in shifts:
+        assert r["m_lr_shift"] == pytest.approx(-0.125) and r["m_lf_shift"] == pytest.approx(-0.125)
+        assert r["q_shift"] == pytest.approx(-0.5) and r["m_lr_other"] == pytest.approx(r["m_lr"] * 10 ** -0.125)
+    table = resolution_table(low, high)
+    assert table.startswith(f"From N = 1e4 ({low}) to N = 1e5 ({high}), 2 runs in both:")
+    assert table.count("| -0.12 |") == 4 and table.count("| -0.50 |") == 2
+    assert table.endswith("RMS shift: m_lr 0.12 dex (2 runs), m_lf 0.12 dex (2 runs), q 0.50 (2 runs)")
+    other = _at_another_resolution(tmp_path / "other", low, 100_000, names[:1] + ["none"])
+    text = other.read_text().replace("5000.0,45.0", "5000.0,60.0", 1)
+    other.write_text(text)
+    with pytest.raises(ValueError, match="has phi = 60, .* has 45: not the same scene"):
+        resolution_shifts(low, other)
+    with pytest.raises(ValueError, match="no finished run in common"):
+        resolution_shifts(low, _at_another_resolution(tmp_path / "none", low, 100_000, names[2:]))
+
+
+def test_sweep_report_and_fig4_against_another_resolution(tmp_path, capsys):
+    """``breakups sweep -o DIR --report --against DIR2`` adds the resolution table; --plot-only
+    of a directory that holds only its summary (as docs/grids/ does) draws fig4.png, with DIR2's
+    runs as stars, and says why Fig. 1 is not drawn."""
+    from breakups.cli import main
+
+    out = tmp_path / "low"
+    out.mkdir()
+    low = synthetic_summary(out / "summary.csv", Sevecek2017Coefficients(), 0.02)
+    (out / "grid.toml").write_text("[run]\nn_target = 10000\n")
+    names = ["d293.0_v5000.0_phi45.0", "d1848.0_v5000.0_phi45.0"]
+    _at_another_resolution(tmp_path / "high", low, 100_000, names + ["none"], dex=0.25)
+    assert main(["sweep", "-o", str(out), "--report", "--against", str(tmp_path / "high")]) == 0
+    printed = capsys.readouterr().out
+    assert "| d1848.0_v5000.0_phi45.0 | " in printed and "2 runs in both" in printed
+    assert "RMS shift: m_lr 0.25 dex (2 runs)" in printed
+    assert main(["sweep", "-o", str(out), "--plot-only", "--against", str(tmp_path / "high")]) == 0
+    printed = capsys.readouterr().out
+    assert "fig1 not drawn: 125 finished run(s) have no catalog" in printed
+    assert sorted(p.name for p in out.iterdir()) == ["fig4.png", "grid.toml", "summary.csv"]
+    assert main(["sweep", "-o", str(out), "--report", "--against", str(tmp_path / "absent")]) == 2
+    assert "--against: " in capsys.readouterr().err
+
+
+def test_the_documented_grids_reproduce_from_their_summaries(shared_data, tmp_path):
+    """docs/grid.md's numbers come from the sweep directories kept in docs/grids/: the refitted
+    Eq. (23) and (21) coefficients, the 1e4 -> 1e5 shifts of M_lr and the distances of Fig. 4
+    to the paper's digitised points, to the digits the page quotes."""
+    from pathlib import Path
+
+    from fits.derive import derive_from_summary, plot_summary, resolution_shifts
+
+    grids = Path(__file__).resolve().parents[1] / "docs" / "grids"
+    k = derive_from_summary(grids / "g1e4" / "summary.csv").relation.coefficients
+    assert (round(k.lr_a, 4), round(k.lr_b, 3), round(k.q_v, 3)) == (0.2902, 1.433, 1.019)
+    shifts = {r["name"]: r for r in resolution_shifts(grids / "g1e4" / "summary.csv", grids / "g1e5s" / "summary.csv")}
+    assert {n: round(shifts[n]["m_lr_shift"], 2) for n in ("d0.736_v5_phi45", "d1.166_v5_phi45", "d1.848_v5_phi45")} \
+        == {"d0.736_v5_phi45": -0.12, "d1.166_v5_phi45": 0.12, "d1.848_v5_phi45": -0.14}
+    folder = shared_data("sevecek2017_Fig4_Mlr.dat").parent
+    distances = plot_summary(grids / "g1e4" / "summary.csv", tmp_path / "fig4.png", digitised=folder)
+    assert {c: round(d, 3) for c, d in distances.items()} == {"m_lr": 0.297, "m_lf": 0.724, "q": 2.565}

@@ -310,3 +310,29 @@ def test_sensitivity_plot(figures, tmp_path):
     left, right = figures[-1].axes
     axes = assert_readable(figures[-1], path)
     assert axes[right][0] == "completeness limit [km] (p_V = 0.2)" and axes[left][1] == "D_pb [km]"
+
+
+def test_fig4_plot_joins_the_runs_of_another_resolution(figures, tmp_path):
+    """With ``against``: the runs in both sweeps drawn again as stars, each joined to ours by a
+    vertical line, and the legend and title name the other resolution."""
+    from breakups.summary import COLUMNS, read_summary, write_summary
+    from fits.derive import plot_summary
+
+    summary = sweep_summary(tmp_path / "summary.csv", n_target=10_000)
+    s = read_summary(summary)
+    (tmp_path / "high").mkdir()
+    rows = [{k: s[k][i].item() for k in COLUMNS} for i in (4, 9, 12)]  # d293 v7, d736 v7, d1848 v5
+    for r in rows:
+        r["m_lf"] *= 0.5
+    write_summary(tmp_path / "high" / "summary.csv", rows)
+    (tmp_path / "high" / "grid.toml").write_text("[run]\nn_target = 100000\n")
+    plot_summary(summary, tmp_path / "fig4.png", against=tmp_path / "high" / "summary.csv")
+    assert_readable(figures[-1], tmp_path / "fig4.png")
+    lr, lf, q = figures[-1].axes
+    stars = [line for line in lf.get_lines() if line.get_marker() == "*"]
+    assert len(stars) == 3
+    assert sorted(line.get_ydata()[0] for line in stars) == pytest.approx(sorted(r["m_lf"] for r in rows))
+    joins = [line for line in lf.get_lines() if len(line.get_xdata()) == 2 and line.get_xdata()[0] == line.get_xdata()[1]]
+    assert len(joins) == 3
+    assert "N = 1e5, same scenes" in legend_texts(lr)
+    assert "(N = 1e4): 15 runs (1 unfinished, not drawn)\nstars: 3 of them at N = 1e5\n" in lr.get_title()

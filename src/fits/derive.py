@@ -39,8 +39,7 @@ COEFFICIENTS = {"largest_remnant": ("lr_a", "lr_b"), "largest_fragment": ("lf_a"
 
 
 def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slope=None,
-                      start: Sevecek2017Coefficients | None = None, sigma: dict | None = None,
-                      **policies) -> DerivedRelation:
+                      start=None, sigma: dict | None = None, **policies) -> DerivedRelation:
     """Fit Eqs. (23) (lr_a, lr_b), (24) (lf_a, lf_b, lf_c) and (21) (q_v, q_x) to measured outcomes.
 
     ``x`` = Q_eff/Q*_D and ``v_imp`` [m/s] per run; each quantity is optional (None keeps the
@@ -48,6 +47,10 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
     largest remnant). Masses are fitted in log10 (they span decades), q linearly.
     ``sigma``: {"largest_remnant" | "largest_fragment" | "slope": 1-sigma per run, in dex for the
     masses}; the errors then follow from these (absolute sigma), else from the residuals.
+    ``start``: the :class:`Sevecek2017Coefficients` to start from (default the paper's), or a
+    sequence of them: each quantity is fitted from each start and the least (weighted) sum of
+    squares is kept, since Eq. (23) has a plateau (lr_b -> inf drops its speed term) on which a
+    fit from one start can stop. The fixed constants are taken from the first start.
     ``policies`` go to the returned :class:`Sevecek2017` (v_policy, x_policy).
     """
     x = np.asarray(to_si(x, "", "x"), float)
@@ -56,7 +59,9 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
         raise ValueError("x and v_imp must be 1-D arrays of one length")
     if np.any(~np.isfinite(x) | (x <= 0)) or np.any(~np.isfinite(v) | (v <= 0)):
         raise ValueError("x must be finite and > 0, v_imp finite and > 0 m/s")
-    k = start or Sevecek2017Coefficients()
+    starts = ([Sevecek2017Coefficients()] if start is None else
+              [start] if isinstance(start, Sevecek2017Coefficients) else list(start))
+    k = starts[0]
     errors, counts = {}, {}
 
     def fit(y, names, model, log):
@@ -76,11 +81,22 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
             out = getattr(rel, model)(x[ok], v[ok] * 1e3)
             return np.log10(np.maximum(out, 1e-300)) if log else out
 
-        p0 = [getattr(k, n) for n in names]
         sig = None if sigma is None or model not in sigma else np.broadcast_to(np.asarray(sigma[model], float),
                                                                               x.shape)[ok]
-        popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=p0, sigma=sig,
-                               absolute_sigma=sig is not None, maxfev=20000)
+        best, failure = None, None
+        for s in starts:
+            try:
+                popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=[getattr(s, n) for n in names],
+                                       sigma=sig, absolute_sigma=sig is not None, maxfev=20000)
+            except RuntimeError as exc:  # did not converge from this start
+                failure = exc
+                continue
+            cost = np.sum(((f(None, *popt) - target) / (1.0 if sig is None else sig)) ** 2)
+            if best is None or cost < best[0]:
+                best = (cost, popt, pcov)
+        if best is None:
+            raise ValueError(f"the fit of {names} did not converge from any start: {failure}")
+        _, popt, pcov = best
         k = replace(k, **dict(zip(names, map(float, popt))))
         errors.update(zip(names, map(float, np.sqrt(np.diag(pcov)))))
         counts[model] = int(np.count_nonzero(ok))
@@ -104,10 +120,9 @@ def _usable(y, log):
 LF_MIN_PARTICLES = 8
 
 
-def resolution_floor(summary, lf_min_particles: int = LF_MIN_PARTICLES) -> float | None:
-    """The smallest resolved M_lf/M_pb of a sweep: ``lf_min_particles`` target particles,
-    lf_min_particles / n_target with n_target from the grid.toml that ``breakups sweep`` writes
-    next to its summary.csv; None where there is none (a table, or a summary without its grid)."""
+def sweep_resolution(summary) -> int | None:
+    """n_target of a sweep, from the grid.toml that ``breakups sweep`` writes next to its
+    summary.csv; None where there is none (a table, or a summary without its grid)."""
     from breakups.settings import read_toml
 
     if isinstance(summary, Mapping):
@@ -116,7 +131,14 @@ def resolution_floor(summary, lf_min_particles: int = LF_MIN_PARTICLES) -> float
     if not grid.is_file():
         return None
     n_target = read_toml(grid, "a TOML grid file")[0].get("run", {}).get("n_target")
-    return None if n_target is None else lf_min_particles / float(n_target)
+    return None if n_target is None else int(n_target)
+
+
+def resolution_floor(summary, lf_min_particles: int = LF_MIN_PARTICLES) -> float | None:
+    """The smallest resolved M_lf/M_pb of a sweep: ``lf_min_particles`` target particles,
+    lf_min_particles / n_target (:func:`sweep_resolution`); None where n_target is not known."""
+    n_target = sweep_resolution(summary)
+    return None if n_target is None else lf_min_particles / n_target
 
 
 def _finished_runs(summary, floor="auto"):
@@ -161,7 +183,8 @@ def derive_from_summary(path, lf_floor="auto", **policies) -> DerivedRelation:
     As in the paper, the uncertainties come from the scatter over impact angles: a first fit
     gives the residuals, their standard deviation among the runs of one (d_proj, v_imp)
     (different phi) is each run's sigma (groups of one run take the pooled value), and the
-    final fit uses these sigmas (absolute). ``policies``: v_policy,
+    final fit uses these sigmas (absolute), started from the first fit and from the paper's
+    coefficients (the better is kept). ``policies``: v_policy,
     x_policy of the returned relation.
     """
     label, s, done, x, v, data = _finished_runs(path, lf_floor)
@@ -181,7 +204,8 @@ def derive_from_summary(path, lf_floor="auto", **policies) -> DerivedRelation:
             sigma[model] = scatter
     if not sigma:
         return first  # no scatter to weigh by (e.g. one angle per scene)
-    return refit_sevecek2017(x, v, **fitted, start=first.relation.coefficients, sigma=sigma, **policies)
+    return refit_sevecek2017(x, v, **fitted, start=(first.relation.coefficients, Sevecek2017Coefficients()),
+                             sigma=sigma, **policies)
 
 
 def coefficient_table(derived: DerivedRelation) -> str:
@@ -438,17 +462,93 @@ def format_comparison(fits) -> str:
     return "\n".join(lines)
 
 
+def _n_label(summary) -> str | None:
+    """'N = 1e5' for a sweep of n_target 100000 (:func:`sweep_resolution`); None where not known."""
+    n = sweep_resolution(summary)
+    if n is None:
+        return None
+    mantissa, exponent = f"{n:.2e}".split("e")
+    return f"N = {float(mantissa):g}e{int(exponent)}"
+
+
+#: the quantities a resolution comparison shifts, and whether the shift is in dex (log10 ratio)
+_SHIFTED = (("m_lr", True), ("m_lf", True), ("q", False))
+
+
+def resolution_shifts(summary, other) -> list[dict]:
+    """How the runs of a sweep move at another resolution: the runs finished in both ``summary``
+    and ``other`` (summary.csv paths; the same scenes, matched by name), in the order of
+    ``summary``. Per run: name, q_eff_ratio, and for m_lr, m_lf, q the two values (``col``,
+    ``col + "_other"``) and ``col + "_shift"``: log10(other / ours) in dex for the masses,
+    other - ours for q; NaN where either run lacks the value."""
+    from breakups.summary import read_summary
+
+    a, b = read_summary(summary), read_summary(other)
+    rows = {n: i for i, n in enumerate(b["name"]) if b["status"][i] == "done"}
+    out = []
+    for i in np.flatnonzero(a["status"] == "done"):
+        j = rows.get(a["name"][i])
+        if j is None:
+            continue
+        for col in ("d_pb", "d_proj", "v_imp", "phi"):
+            if not np.isclose(a[col][i], b[col][j], rtol=1e-9, atol=0.0):
+                raise ValueError(f"{other}: run {a['name'][i]} has {col} = {b[col][j]:g}, "
+                                 f"{summary} has {a[col][i]:g}: not the same scene")
+        row = {"name": str(a["name"][i]), "q_eff_ratio": float(a["q_eff_ratio"][i])}
+        for col, dex in _SHIFTED:
+            x, y = float(a[col][i]), float(b[col][j])
+            ok = np.isfinite(x) and np.isfinite(y) and (x > 0 and y > 0 if dex else True)
+            row.update({col: x, f"{col}_other": y,
+                        f"{col}_shift": (np.log10(y / x) if dex else y - x) if ok else np.nan})
+        out.append(row)
+    if not out:
+        raise ValueError(f"{summary} and {other} have no finished run in common (runs are matched by name)")
+    return out
+
+
+def resolution_table(summary, other) -> str:
+    """:func:`resolution_shifts` as a Markdown table (M_lr/M_pb, M_lf/M_pb and q at both
+    resolutions and their shifts), with the RMS shift of each quantity over the runs that have it."""
+    shifts = resolution_shifts(summary, other)
+    n1, n2 = (_n_label(p) or Path(p).parent.name for p in (summary, other))
+    fmt = {"m_lr": "{:.3f}", "m_lf": "{:.2e}", "q": "{:.2f}"}
+
+    def value(x, col):
+        return "n/a" if not np.isfinite(x) else fmt[col].format(x)
+
+    lines = ["| run | Q_eff/Q*_D | M_lr/M_pb | shift [dex] | M_lf/M_pb | shift [dex] | q | shift |",
+             "|---|" + "---|" * 7]
+    for r in shifts:
+        cells = [r["name"], f"{r['q_eff_ratio']:.3g}"]
+        for col, _ in _SHIFTED:
+            shift = r[f"{col}_shift"]
+            cells += [f"{value(r[col], col)} -> {value(r[col + '_other'], col)}",
+                      "n/a" if not np.isfinite(shift) else f"{shift:+.2f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    rms = []
+    for col, dex in _SHIFTED:
+        s = np.array([r[f"{col}_shift"] for r in shifts])
+        s = s[np.isfinite(s)]
+        unit = " dex" if dex else ""
+        rms.append(f"{col} {np.sqrt(np.mean(s ** 2)):.2f}{unit} ({s.size} runs)" if s.size else f"{col}: no run has it at both")
+    return "\n".join([f"From {n1} ({summary}) to {n2} ({other}), {len(shifts)} runs in both:", ""] + lines +
+                     ["", "RMS shift: " + ", ".join(rms)])
+
+
 _PANELS = (("m_lr", "largest_remnant", "M_lr / M_pb", "Mlr"), ("m_lf", "largest_fragment", "M_lf / M_pb", "Mlf"),
            ("q", "slope", "q", "q"))
 #: what a finished run without a value in a column of the summary lacks
 _MISSING = {"m_lr": "a largest remnant", "m_lf": "a fragment besides the largest remnant", "q": "a fitted q"}
 
 
-def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
+def plot_summary(summary, path, relation="sevecek2017", digitised=None, against=None) -> dict:
     """Fig. 4-like panels of a sweep (a summary.csv): M_lr/M_pb, M_lf/M_pb and q of its finished
     runs against Q_eff/Q*_D, coloured by speed, over ``relation``'s curves per speed (fractions of
     M_tot, within 0.6 % of M_pb on the paper's grid) and, with ``digitised`` (a folder holding
-    ``sevecek2017_Fig4_{Mlr,Mlf,q}.dat``), the paper's digitised points. Writes a PNG to ``path``.
+    ``sevecek2017_Fig4_{Mlr,Mlf,q}.dat``), the paper's digitised points. With ``against`` (the
+    summary.csv of the same scenes at another resolution), the runs in both are drawn again at
+    that resolution, as stars joined to ours: the resolution error bars
+    (:func:`resolution_shifts`). Writes a PNG to ``path``.
 
     Returns {column: distance of our points to the digitised ones} (empty without them): the RMS
     over our points of the distance to the nearest digitised point in (log10 x, log10 y), y
@@ -472,6 +572,8 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 8), sharex=True)
     xs = np.logspace(-2, np.log10(20.0), 300)
     distances, floor = {}, resolution_floor(summary)
+    shifts = [] if against is None else resolution_shifts(summary, against)
+    other_label = None if against is None else _n_label(against) or Path(against).parent.name
     for ax, (col, method, label, dat) in zip(axes, _PANELS):
         log_y = col != "q"
         for v, colour in zip(speeds, colours):
@@ -479,6 +581,15 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
             sel = done & (s["v_imp"] == v)
             ax.plot(s["q_eff_ratio"][sel], s[col][sel], "o", color=colour, ms=4, label=f"{v / 1e3:g} km/s")
         ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
+        for k, r in enumerate(shifts):
+            v = s["v_imp"][s["name"] == r["name"]][0]
+            ends = [y for y in (r[col], r[col + "_other"]) if np.isfinite(y) and (y > 0 or not log_y)]
+            colour = colours[np.searchsorted(speeds, v)]
+            if len(ends) == 2:
+                ax.plot([r["q_eff_ratio"]] * 2, ends, "-", color=colour, lw=1.2)
+            if np.isfinite(r[col + "_other"]) and (r[col + "_other"] > 0 or not log_y):
+                ax.plot(r["q_eff_ratio"], r[col + "_other"], "*", mfc="none", color=colour, ms=9,
+                        label=f"{other_label}, same scenes" if k == 0 else None)
         if digitised is not None:
             px, py = np.loadtxt(Path(digitised) / f"sevecek2017_Fig4_{dat}.dat")[1:].T  # row 1: calibration
             ax.plot(px, py, "s", mfc="none", color="0.4", ms=4, label="Fig. 4 (digitised)")
@@ -492,15 +603,17 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None) -> dict:
         if missing:
             notes.append(ax.plot([], [], ls="none", label=f"{missing} runs without {_MISSING[col]}: not drawn")[0])
         if col != "m_lr" and notes:
-            ax.legend(handles=notes, fontsize=7, loc="lower right")
+            ax.legend(handles=notes, fontsize=7, loc="best")
         log_axes(ax, "xy" if log_y else "x")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=3)
     unfinished = f" ({np.count_nonzero(~done)} unfinished, not drawn)" if np.any(~done) else ""
     where = Path(summary).parent.name + "/" + Path(summary).name
-    axes[0].set_title(f"{where}: {np.count_nonzero(done)} runs{unfinished}\ncurves: {rel.name} "
-                      f"(breakups {breakups.__version__})", fontsize=8)
+    also = f"\nstars: {len(shifts)} of them at {other_label}" if shifts else ""
+    resolution = f" ({_n_label(summary)})" if _n_label(summary) else ""
+    axes[0].set_title(f"{where}{resolution}: {np.count_nonzero(done)} runs{unfinished}{also}\n"
+                      f"curves: {rel.name} (breakups {breakups.__version__})", fontsize=8)
     axes[-1].set_xlabel("Q_eff / Q*_D")
     fig.tight_layout()
     from breakups.atomic import save_figure

@@ -30,6 +30,11 @@ next to alternative forms with free coefficients: RMS, AIC, BIC and their differ
 paper's (``fits.derive.compare_forms``); it runs and draws nothing (add ``--plot-only`` to
 redraw the figures too). ``--report`` prints the table of runs in DIR and the coefficients
 refitted to them next to the paper's, as Markdown for the docs; it runs and draws nothing.
+``--against DIR2`` names a sweep of the same scenes at another resolution (runs matched by
+name): ``--report`` then adds how each run's M_lr, M_lf and q move from DIR to DIR2, and
+fig4.png draws DIR2's runs as stars joined to ours, the resolution error bars. A sweep
+directory that holds only its summary.csv and grid.toml (as docs/grids/ does) gets fig4.png
+only: Fig. 1 needs the runs' catalogs.
 """
 from __future__ import annotations
 
@@ -55,21 +60,26 @@ def register(subparsers) -> None:
                    help="print the runs in DIR and the coefficients refitted to them as Markdown (runs nothing)")
     p.add_argument("--reference-data", metavar="FOLDER",
                    help="folder with sevecek2017_Fig4_*.dat and durda2007_sfd/ to overplot")
+    p.add_argument("--against", metavar="DIR2",
+                   help="a sweep of the same scenes at another resolution: --report adds how each run moves "
+                        "to it, fig4.png draws its runs joined to ours (the resolution error bars)")
     p.set_defaults(func=run)
 
 
-def _summary_path(directory):
-    """DIR/summary.csv of a sweep directory, or a one-line FileNotFoundError naming --out."""
+def _summary_path(directory, option="--out"):
+    """DIR/summary.csv of a sweep directory, or a one-line FileNotFoundError naming the option."""
     from pathlib import Path
 
     summary = Path(directory) / "summary.csv"
     if not summary.is_file():
-        raise FileNotFoundError(f"--out: {summary} not found (not a sweep directory)")
+        raise FileNotFoundError(f"{option}: {summary} not found (not a sweep directory)")
     return summary
 
 
-def plot(directory, reference=None) -> list:
-    """Draw DIR/fig4.png and DIR/fig1_phi<angle>.png of a sweep's finished runs; returns the paths."""
+def plot(directory, reference=None, against=None) -> list:
+    """Draw DIR/fig4.png (with ``against``, a sweep directory of the same scenes at another
+    resolution, its runs joined to ours) and DIR/fig1_phi<angle>.png of a sweep's finished runs;
+    Fig. 1 needs the runs' catalogs, and a summary without them gets fig4.png only. Returns the paths."""
     from pathlib import Path
 
     import numpy as np
@@ -96,10 +106,15 @@ def plot(directory, reference=None) -> list:
 
             durda = load_sfd_library(reference / "durda2007_sfd")
     paths = [directory / "fig4.png"]
-    distances = plot_summary(summary, paths[0], digitised=digitised)
+    distances = plot_summary(summary, paths[0], digitised=digitised,
+                             against=None if against is None else _summary_path(against, "--against"))
     for name, value in distances.items():
         print(f"fig4: distance of our {name} to the paper's digitised points: {value:.3f}")
-    for phi in np.unique(s["phi"][done]):
+    lost = [n for n in s["name"][done] if not (directory / "runs" / n / "catalog.h5").is_file()]
+    if lost:
+        print(f"fig1 not drawn: {len(lost)} finished run(s) have no catalog, e.g. "
+              f"{directory / 'runs' / lost[0] / 'catalog.h5'}")
+    for phi in ([] if lost else np.unique(s["phi"][done])):
         paths.append(directory / f"fig1_phi{phi:g}.png")
         plot_grid_sfds(directory, paths[-1], durda, phi=phi)
     print("figures: " + ", ".join(str(p) for p in paths))
@@ -127,15 +142,17 @@ def compare(directory) -> list:
     return fits
 
 
-def report(directory) -> str:
+def report(directory, against=None) -> str:
     """Print the runs of the sweep in DIR and, with 4 or more finished, the coefficients of Eqs.
     (21), (23), (24) refitted to them next to the paper's (``fits.derive.runs_table``,
-    ``coefficient_table``), as Markdown. Returns the text."""
+    ``coefficient_table``), as Markdown; with ``against`` (a sweep directory of the same scenes at
+    another resolution), how the runs in both move to it (``fits.derive.resolution_table``).
+    Returns the text."""
     import warnings
 
     from scipy.optimize import OptimizeWarning
 
-    from fits.derive import coefficient_table, derive_from_summary, runs_table
+    from fits.derive import coefficient_table, derive_from_summary, resolution_table, runs_table
 
     summary = _summary_path(directory)
     parts = [f"Runs of {summary}:", "", runs_table(summary), ""]
@@ -148,6 +165,8 @@ def report(directory) -> str:
     else:
         parts += ["Coefficients refitted to the finished runs (fits.derive.derive_from_summary):", "",
                   coefficient_table(derived)]
+    if against is not None:
+        parts += ["", resolution_table(summary, _summary_path(against, "--against"))]
     text = "\n".join(parts)
     print(text)
     return text
@@ -158,11 +177,11 @@ def run(args) -> int:
 
     if args.plot_only or args.compare_forms or args.report:
         if args.report:
-            report(args.out)
+            report(args.out, args.against)
         if args.compare_forms:
             compare(args.out)
         if args.plot_only:
-            plot(args.out, args.reference_data)
+            plot(args.out, args.reference_data, args.against)
         return 0
     if args.grid is None and not args.paper_grid:
         raise ValueError("give a grid file or --paper-grid")
@@ -174,5 +193,5 @@ def run(args) -> int:
           f"{len(failed)} failed -> {result.directory / 'summary.csv'}")
     for r in failed:
         print(f"  {r['name']}: {r['diagnosis']}")
-    plot(result.directory, args.reference_data)
+    plot(result.directory, args.reference_data, args.against)
     return 1 if failed else 0
