@@ -33,3 +33,15 @@ def shared_data():
         return path
 
     return get
+
+
+@pytest.fixture(autouse=True)
+def _relation_registry():
+    """Each test starts from the built-in relations: what one registers (``derived:...``, a test
+    relation) does not show in another's list of available names."""
+    from fits import relations
+
+    saved = dict(relations._REGISTRY)
+    yield
+    relations._REGISTRY.clear()
+    relations._REGISTRY.update(saved)

@@ -78,6 +78,29 @@ def test_inf_is_allowed_only_where_declared():
         check_keys({"a": 1, "b": 2, "c": 3}, {"a"}, "[t]")
 
 
+def test_arrays_are_checked_element_by_element_with_the_same_messages():
+    """check_values (arrays; fits.units.positive and in_range) and check_number (one value) share
+    one range test and one message format."""
+    import numpy as np
+    from astropy import units as u
+
+    from breakups.settings import check_number, check_values
+    from fits.units import in_range, positive
+
+    assert np.array_equal(check_values([1, 2] * u.km, "d", "m", 0.0, low_open=True), [1e3, 2e3])
+    with pytest.raises(ValueError, match=r"^d must be finite and > 0 m, got \[ 1\.  2\. -1\.\]$"):
+        positive([1.0, 2.0, -1.0], "m", "d")
+    with pytest.raises(ValueError, match=r"^d must be finite and > 0 m, got 0$"):
+        check_number(0.0, "d", "m", 0.0, low_open=True)
+    with pytest.raises(ValueError, match=r"^phi must be in \[0, 90\) deg, got 6 values, e.g. min 0, max 90$"):
+        in_range(np.linspace(0, 90, 6), "deg", "phi", 0.0, 90.0, include_high=False)
+    with pytest.raises(ValueError, match="^x must not be empty$"):
+        check_values([], "x")
+    assert check_values([1.0, np.inf], "t", "s", 0.0, allow_inf=True)[1] == np.inf
+    with pytest.raises(ValueError, match=r"finite and >= 0 s or inf, got \[ 1. nan\]"):
+        check_values([1.0, np.nan], "t", "s", 0.0, allow_inf=True)
+
+
 def test_toml_round_trip_and_errors_that_name_the_file(tmp_path):
     o = Outer(length="2 km", speed=None, factor=math.inf, times=(), inner=Inner(gap=3.0))
     path = o.write_toml(tmp_path / "o.toml", "a header")

@@ -2,8 +2,8 @@
 
 Two levels:
 
-- **checks** (:func:`quantity`, :func:`check_number`, :func:`check_integer`, :func:`check_flag`,
-  :func:`check_choice`, :func:`check_keys`): one value or one table, with a one-line error naming
+- **checks** (:func:`quantity`, :func:`check_number`, :func:`check_values` (arrays),
+  :func:`check_integer`, :func:`check_flag`, :func:`check_choice`, :func:`check_keys`): one value or one table, with a one-line error naming
   the parameter and its allowed range. Values with a unit are numbers in that unit, astropy
   Quantities, or strings with a unit ("1.4 Gyr", "10 km"), all converted to the unit asked for;
   "inf" and "-inf" are numbers too.
@@ -78,21 +78,35 @@ def quantity(value, unit: str, name: str):
     return float(arr) if arr.ndim == 0 else arr
 
 
+def check_values(value, name: str, unit: str = "", low: float | None = None, high: float | None = None, *,
+                 low_open: bool = False, high_open: bool = False, allow_inf: bool = False):
+    """``value`` (a number or an array; :func:`quantity`) in ``unit``, not empty, every element
+    finite and within [low, high] (``low_open``, ``high_open`` exclude the ends); ``allow_inf``
+    also accepts +inf when there is no ``high``. Returns the converted value."""
+    v = quantity(value, unit, name)
+    a = np.asarray(v, float)
+    if a.size == 0:
+        raise ValueError(f"{name} must not be empty")
+    lo = -math.inf if low is None else low
+    hi = math.inf if high is None else high
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(a) | ((a == math.inf) if allow_inf and high is None else False)
+        ok = finite & ((a > lo) if low_open else (a >= lo)) & ((a < hi) if high_open else (a <= hi))
+    if not np.all(ok):
+        extra = " or inf" if allow_inf and high is None else ""
+        raise ValueError(f"{name} must be {_range(low, high, low_open, high_open)}{_after(unit)}{extra}, "
+                         f"got {_show(a)}")
+    return v
+
+
 def check_number(value, name: str, unit: str = "", low: float | None = None, high: float | None = None, *,
                  low_open: bool = False, high_open: bool = False, allow_inf: bool = False) -> float:
-    """A finite float in ``unit`` within [low, high] (``low_open``, ``high_open`` exclude the ends);
-    ``allow_inf`` also accepts +inf when there is no ``high``."""
+    """One number: :func:`check_values` of a scalar, as a float."""
     v = quantity(value, unit, name)
     if np.ndim(v) != 0:
         raise ValueError(f"{name} must be one number{_in(unit)}, got {value!r}")
-    lo = -math.inf if low is None else low
-    hi = math.inf if high is None else high
-    ok = (math.isfinite(v) or (allow_inf and high is None and v == math.inf)) and \
-        (v > lo if low_open else v >= lo) and (v < hi if high_open else v <= hi)
-    if not ok:
-        extra = " or inf" if allow_inf and high is None else ""
-        raise ValueError(f"{name} must be {_range(low, high, low_open, high_open)}{_after(unit)}{extra}, got {v:g}")
-    return float(v)
+    return float(check_values(v, name, unit, low, high, low_open=low_open, high_open=high_open,
+                              allow_inf=allow_inf))
 
 
 def check_integer(value, name: str, low: int | None = None, high: int | None = None) -> int:
@@ -149,6 +163,16 @@ def _range(low, high, low_open=False, high_open=False, *, finite: bool = True) -
     if low is None:
         return f"{lead}{'<' if high_open else '<='} {high:g}"
     return f"in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+
+
+def _show(a: np.ndarray) -> str:
+    """A value in an error message: the number, up to four elements, or a count and the extremes."""
+    if a.ndim == 0:
+        return f"{float(a):g}"
+    flat = a.ravel()
+    if flat.size <= 4:
+        return np.array2string(flat, precision=6)
+    return f"{flat.size} values, e.g. min {np.nanmin(flat):g}, max {np.nanmax(flat):g}"
 
 
 def _int_range(low, high) -> str:

@@ -78,25 +78,31 @@ def refit_sevecek2017(x, v_imp, largest_remnant=None, largest_fragment=None, slo
 
         def f(_, *p):
             rel = Sevecek2017(replace(k, **dict(zip(names, p))), v_policy="extrapolate")
-            out = getattr(rel, model)(x[ok], v[ok] * 1e3)
+            with np.errstate(over="ignore"):  # trial coefficients far out: exp -> inf gives M = 0, floored below
+                out = getattr(rel, model)(x[ok], v[ok] * 1e3)
             return np.log10(np.maximum(out, 1e-300)) if log else out
 
         sig = None if sigma is None or model not in sigma else np.broadcast_to(np.asarray(sigma[model], float),
                                                                               x.shape)[ok]
         best, failure = None, None
         for s in starts:
-            try:
-                popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target, p0=[getattr(s, n) for n in names],
-                                       sigma=sig, absolute_sigma=sig is not None, maxfev=20000)
-            except RuntimeError as exc:  # did not converge from this start
-                failure = exc
-                continue
+            with warnings.catch_warnings(record=True) as caught:  # kept for the fit that wins
+                warnings.simplefilter("always")
+                try:
+                    popt, pcov = curve_fit(f, np.zeros(np.count_nonzero(ok)), target,
+                                           p0=[getattr(s, n) for n in names], sigma=sig,
+                                           absolute_sigma=sig is not None, maxfev=20000)
+                except RuntimeError as exc:  # did not converge from this start
+                    failure = exc
+                    continue
             cost = np.sum(((f(None, *popt) - target) / (1.0 if sig is None else sig)) ** 2)
             if best is None or cost < best[0]:
-                best = (cost, popt, pcov)
+                best = (cost, popt, pcov, caught)
         if best is None:
             raise ValueError(f"the fit of {names} did not converge from any start: {failure}")
-        _, popt, pcov = best
+        _, popt, pcov, caught = best
+        for w in caught:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         k = replace(k, **dict(zip(names, map(float, popt))))
         errors.update(zip(names, map(float, np.sqrt(np.diag(pcov)))))
         counts[model] = int(np.count_nonzero(ok))
