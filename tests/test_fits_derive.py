@@ -371,6 +371,12 @@ def test_resolution_shifts_match_runs_by_name_and_measure_the_move(tmp_path):
     for r in shifts:
         assert r["m_lr_shift"] == pytest.approx(-0.125) and r["m_lf_shift"] == pytest.approx(-0.125)
         assert r["q_shift"] == pytest.approx(-0.5) and r["m_lr_other"] == pytest.approx(r["m_lr"] * 10 ** -0.125)
+    assert not any(r["m_lf_unresolved"] for r in shifts)
+    (tmp_path / "high" / "grid.toml").write_text("[run]\nn_target = 100\n")  # floor 8 %: M_lf unresolved
+    unresolved = resolution_shifts(low, high)
+    assert all(r["m_lf_unresolved"] and np.isnan(r["m_lf_shift"]) for r in unresolved)
+    assert "| unresolved |" in resolution_table(low, high) and "m_lf: no run has it at both" in resolution_table(low, high)
+    (tmp_path / "high" / "grid.toml").write_text("[run]\nn_target = 100000\n")
     table = resolution_table(low, high)
     assert table.startswith(f"From N = 1e4 ({low}) to N = 1e5 ({high}), 2 runs in both:")
     assert table.count("| -0.12 |") == 4 and table.count("| -0.50 |") == 2

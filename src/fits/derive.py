@@ -486,10 +486,13 @@ def resolution_shifts(summary, other) -> list[dict]:
     and ``other`` (summary.csv paths; the same scenes, matched by name), in the order of
     ``summary``. Per run: name, q_eff_ratio, and for m_lr, m_lf, q the two values (``col``,
     ``col + "_other"``) and ``col + "_shift"``: log10(other / ours) in dex for the masses,
-    other - ours for q; NaN where either run lacks the value."""
+    other - ours for q; NaN where either run lacks the value, and for M_lf where either is below
+    its sweep's :func:`resolution_floor` (then ``m_lf_unresolved`` is True): a move between two
+    floors of a few particles measures the resolution, not the breakup."""
     from breakups.summary import read_summary
 
     a, b = read_summary(summary), read_summary(other)
+    floors = (resolution_floor(summary), resolution_floor(other))
     rows = {n: i for i, n in enumerate(b["name"]) if b["status"][i] == "done"}
     out = []
     for i in np.flatnonzero(a["status"] == "done"):
@@ -504,6 +507,9 @@ def resolution_shifts(summary, other) -> list[dict]:
         for col, dex in _SHIFTED:
             x, y = float(a[col][i]), float(b[col][j])
             ok = np.isfinite(x) and np.isfinite(y) and (x > 0 and y > 0 if dex else True)
+            if col == "m_lf":
+                row["m_lf_unresolved"] = any(f is not None and m < f for m, f in zip((x, y), floors))
+                ok = ok and not row["m_lf_unresolved"]
             row.update({col: x, f"{col}_other": y,
                         f"{col}_shift": (np.log10(y / x) if dex else y - x) if ok else np.nan})
         out.append(row)
@@ -514,7 +520,8 @@ def resolution_shifts(summary, other) -> list[dict]:
 
 def resolution_table(summary, other) -> str:
     """:func:`resolution_shifts` as a Markdown table (M_lr/M_pb, M_lf/M_pb and q at both
-    resolutions and their shifts), with the RMS shift of each quantity over the runs that have it."""
+    resolutions and their shifts; "unresolved" where an M_lf is below its sweep's floor), with
+    the RMS shift of each quantity over the runs that have it."""
     shifts = resolution_shifts(summary, other)
     n1, n2 = (_n_label(p) or Path(p).parent.name for p in (summary, other))
     fmt = {"m_lr": "{:.3f}", "m_lf": "{:.2e}", "q": "{:.2f}"}
@@ -529,7 +536,8 @@ def resolution_table(summary, other) -> str:
         for col, _ in _SHIFTED:
             shift = r[f"{col}_shift"]
             cells += [f"{value(r[col], col)} -> {value(r[col + '_other'], col)}",
-                      "n/a" if not np.isfinite(shift) else f"{shift:+.2f}"]
+                      f"{shift:+.2f}" if np.isfinite(shift) else
+                      "unresolved" if col == "m_lf" and r["m_lf_unresolved"] else "n/a"]
         lines.append("| " + " | ".join(cells) + " |")
     rms = []
     for col, dex in _SHIFTED:
