@@ -4,9 +4,9 @@ Two levels:
 
 - **checks** (:func:`quantity`, :func:`check_number`, :func:`check_values` (arrays),
   :func:`check_integer`, :func:`check_flag`, :func:`check_choice`, :func:`check_keys`): one
-  value, one array or one table, with a one-line error naming the parameter and its allowed range. Values with a unit are numbers in that unit, astropy
-  Quantities, or strings with a unit ("1.4 Gyr", "10 km"), all converted to the unit asked for;
-  "inf" and "-inf" are numbers too.
+  value, one array or one table, with a one-line error naming the parameter and its allowed
+  range. Values with a unit are numbers in that unit, astropy Quantities, or strings with a unit
+  ("1.4 Gyr", "10 km"), all converted to the unit asked for; "inf" and "-inf" are numbers too.
 - **declarative settings**: a frozen dataclass deriving from :class:`Settings` whose fields are
   declared with :func:`number`, :func:`integer`, :func:`flag`, :func:`choice`, :func:`numbers`,
   :func:`text` or :func:`table`. Each field is checked and converted (to SI) when the object is

@@ -595,7 +595,7 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None, against=
             sel = done & (s["v_imp"] == v)
             ax.plot(s["q_eff_ratio"][sel], s[col][sel], "o", color=colour, ms=4, label=f"{v / 1e3:g} km/s")
         ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
-        label = f"{other_label}, same scenes"
+        star_label = f"{other_label}, same scenes"
         for r in shifts:
             v = s["v_imp"][s["name"] == r["name"]][0]
             ends = [y for y in (r[col], r[col + "_other"]) if np.isfinite(y) and (y > 0 or not log_y)]
@@ -603,8 +603,9 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None, against=
             if len(ends) == 2:
                 ax.plot([r["q_eff_ratio"]] * 2, ends, "-", color=colour, lw=1.2)
             if np.isfinite(r[col + "_other"]) and (r[col + "_other"] > 0 or not log_y):
-                ax.plot(r["q_eff_ratio"], r[col + "_other"], "*", mfc="none", color=colour, ms=9, label=label)
-                label = None  # one legend entry
+                ax.plot(r["q_eff_ratio"], r[col + "_other"], "*", mfc="none", color=colour, ms=9,
+                        label=star_label)
+                star_label = None  # one legend entry
         if digitised is not None:
             px, py = np.loadtxt(Path(digitised) / f"sevecek2017_Fig4_{dat}.dat")[1:].T  # row 1: calibration
             ax.plot(px, py, "s", mfc="none", color="0.4", ms=4, label="Fig. 4 (digitised)")
