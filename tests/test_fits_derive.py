@@ -1,4 +1,6 @@
 """fits.derive: refitting the Sevecek et al. (2017) forms recovers injected coefficients."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -107,6 +109,9 @@ def test_derive_from_a_sweep_summary_recovers_the_relation(tmp_path, capsys):
     assert rel.coefficients == got and rel.v_policy == "extrapolate" and rel.name == f"derived:{path}"
     from breakups.cli import main
 
+    again = synthetic_summary(tmp_path / "again.csv", replace(truth, lr_a=0.5), 0.02)
+    path.write_text(again.read_text())  # the sweep went on: the same name is fitted again
+    assert relations.get(f"derived:{path}").coefficients.lr_a == pytest.approx(0.5, rel=0.1)
     assert main(["relations", "--relation", f"derived:{path}", "--plot", ""]) == 0
     assert f"# relation derived:{path}" in capsys.readouterr().out
     with pytest.raises(ValueError, match="finished run"):

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, fields, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -313,6 +314,20 @@ def _import_relation(spec: str) -> None:
     register(spec, obj)
 
 
+#: "derived:PATH" -> SHA-1 of PATH's bytes when its relation was fitted: a summary.csv that has
+#: changed since (a sweep went on) is fitted again
+_DERIVED: dict[str, bytes] = {}
+
+
+def _stamp(name: str) -> bytes | None:
+    import hashlib
+
+    try:
+        return hashlib.sha1(Path(name[len("derived:"):]).read_bytes()).digest()
+    except OSError:
+        return None
+
+
 def _derived(name, relation, **policies) -> Sevecek2017:
     rel = Sevecek2017(relation.coefficients, **policies)
     rel.name = name
@@ -325,7 +340,8 @@ def get(name, **options):
     ``name`` may also be ``"package.module:Name"``: the class, factory or instance ``Name`` is
     imported and registered under that name (this is how a command line picks a user's relation),
     or ``"derived:DIR/summary.csv"``: Eqs. (21)-(24) refitted to a sweep's runs
-    (:func:`fits.derive.derive_from_summary`), registered under that name.
+    (:func:`fits.derive.derive_from_summary`), registered under that name and fitted again when
+    the file has changed since.
 
     Keyword ``options`` go to the relation's constructor (e.g. ``v_policy`` of sevecek2017).
     """
@@ -334,10 +350,12 @@ def get(name, **options):
         if missing:
             raise ValueError(f"{name!r} is not a relation: it lacks {missing}")
         return name
-    if name not in _REGISTRY and name.startswith("derived:"):
+    if name.startswith("derived:") and (name not in _REGISTRY or _DERIVED.get(name) != _stamp(name)):
         from fits.derive import derive_from_summary  # fits.derive imports this module
 
-        register(name, functools.partial(_derived, name, derive_from_summary(name[len("derived:"):]).relation))
+        relation = derive_from_summary(name[len("derived:"):]).relation
+        register(name, functools.partial(_derived, name, relation), overwrite=True)
+        _DERIVED[name] = _stamp(name)
     elif name not in _REGISTRY and ":" in name:
         _import_relation(name)
     try:
