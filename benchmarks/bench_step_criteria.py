@@ -56,9 +56,9 @@ def run_one(variant: str, seed: int, n_target: int, out: Path) -> dict:
 
     directory = out / f"{variant}_s{seed}"
     start = time.perf_counter()
-    with open(directory.parent / "runs.log", "a") as log:  # the stages' messages
+    with open(directory.parent / "runs.log", "a") as fh:  # the stages' messages
         run = run_impact(config(variant, seed, n_target), directory, resume=directory.exists(), progress=False,
-                         log=log)
+                         log=lambda message: print(message, file=fh, flush=True))
     with h5py.File(directory / "impact.h5", "r") as f:
         criterion = f["diagnostics/criterion"][:]
     s = run.catalog.summary()
