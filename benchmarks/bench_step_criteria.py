@@ -33,7 +33,6 @@ import numpy as np
 
 VARIANTS = {"default": {}, "floor1e8": {"stress_floor": 1e8}, "floor1e6": {"stress_floor": 1e6},
             "nostress": {"criteria": ("courant", "density", "energy", "damage")}}
-CRITERIA = ("courant", "density", "energy", "stress", "damage", "dt_max", "output")
 
 
 def config(variant: str, seed: int, n_target: int):
@@ -52,6 +51,7 @@ def run_one(variant: str, seed: int, n_target: int, out: Path) -> dict:
     """Run (or read) one impact; its row: steps, stress share, SPH wall, M_lr, M_lf, q."""
     import h5py
 
+    from sph.fragmentation.integrator import CRITERION_NAMES
     from sph.pipeline import run_impact
 
     directory = out / f"{variant}_s{seed}"
@@ -63,7 +63,7 @@ def run_one(variant: str, seed: int, n_target: int, out: Path) -> dict:
         criterion = f["diagnostics/criterion"][:]
     s = run.catalog.summary()
     return {"variant": variant, "seed": seed, "n_target": n_target, "sph_steps": int(criterion.size),
-            "stress_share": float(np.mean(criterion == CRITERIA.index("stress"))),
+            "stress_share": float(np.mean(criterion == CRITERION_NAMES.index("stress"))),
             "sph_wall_s": float(run.timings.get("fragment", math.nan)),
             "m_lr": float(s["M_lr/M_pb"]), "m_lf": float(s["M_lf/M_pb"]), "q": float(s["q"]),
             "wall_s": time.perf_counter() - start}

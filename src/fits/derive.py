@@ -484,7 +484,7 @@ _SHIFTED = (("m_lr", True), ("m_lf", True), ("q", False))
 def resolution_shifts(summary, other) -> list[dict]:
     """How the runs of a sweep move at another resolution: the runs finished in both ``summary``
     and ``other`` (summary.csv paths; the same scenes, matched by name), in the order of
-    ``summary``. Per run: name, q_eff_ratio, and for m_lr, m_lf, q the two values (``col``,
+    ``summary``. Per run: name, q_eff_ratio, v_imp, and for m_lr, m_lf, q the two values (``col``,
     ``col + "_other"``) and ``col + "_shift"``: log10(other / ours) in dex for the masses,
     other - ours for q; NaN where either run lacks the value, and for M_lf where either is below
     its sweep's :func:`resolution_floor` (then ``m_lf_unresolved`` is True): a move between two
@@ -503,10 +503,10 @@ def resolution_shifts(summary, other) -> list[dict]:
             if not np.isclose(a[col][i], b[col][j], rtol=1e-9, atol=0.0):
                 raise ValueError(f"{other}: run {a['name'][i]} has {col} = {b[col][j]:g}, "
                                  f"{summary} has {a[col][i]:g}: not the same scene")
-        row = {"name": str(a["name"][i]), "q_eff_ratio": float(a["q_eff_ratio"][i])}
+        row = {"name": str(a["name"][i]), "q_eff_ratio": float(a["q_eff_ratio"][i]), "v_imp": float(a["v_imp"][i])}
         for col, dex in _SHIFTED:
             x, y = float(a[col][i]), float(b[col][j])
-            ok = np.isfinite(x) and np.isfinite(y) and (x > 0 and y > 0 if dex else True)
+            ok = bool(np.all(_usable([x, y], dex)))
             if col == "m_lf":
                 row["m_lf_unresolved"] = any(f is not None and m < f for m, f in zip((x, y), floors))
                 ok = ok and not row["m_lf_unresolved"]
@@ -597,12 +597,12 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None, against=
         ours = done & np.isfinite(s[col]) & ((s[col] > 0) if log_y else True)
         star_label = f"{other_label}, same scenes"
         for r in shifts:
-            v = s["v_imp"][s["name"] == r["name"]][0]
-            ends = [y for y in (r[col], r[col + "_other"]) if np.isfinite(y) and (y > 0 or not log_y)]
-            colour = colours[np.searchsorted(speeds, v)]
-            if len(ends) == 2:
+            ends = np.array([r[col], r[col + "_other"]])
+            drawable = _usable(ends, log_y)
+            colour = colours[np.searchsorted(speeds, r["v_imp"])]
+            if drawable.all():
                 ax.plot([r["q_eff_ratio"]] * 2, ends, "-", color=colour, lw=1.2)
-            if np.isfinite(r[col + "_other"]) and (r[col + "_other"] > 0 or not log_y):
+            if drawable[1]:
                 ax.plot(r["q_eff_ratio"], r[col + "_other"], "*", mfc="none", color=colour, ms=9,
                         label=star_label)
                 star_label = None  # one legend entry
@@ -627,7 +627,8 @@ def plot_summary(summary, path, relation="sevecek2017", digitised=None, against=
     unfinished = f" ({np.count_nonzero(~done)} unfinished, not drawn)" if np.any(~done) else ""
     where = Path(summary).parent.name + "/" + Path(summary).name
     also = f"\nstars: {len(shifts)} of them at {other_label}" if shifts else ""
-    resolution = f" ({_n_label(summary)})" if _n_label(summary) else ""
+    own = _n_label(summary)
+    resolution = f" ({own})" if own else ""
     axes[0].set_title(f"{where}{resolution}: {np.count_nonzero(done)} runs{unfinished}{also}\n"
                       f"curves: {rel.name} (breakups {breakups.__version__})", fontsize=8)
     axes[-1].set_xlabel("Q_eff / Q*_D")

@@ -350,12 +350,13 @@ def get(name, **options):
         if missing:
             raise ValueError(f"{name!r} is not a relation: it lacks {missing}")
         return name
-    if name.startswith("derived:") and (name not in _REGISTRY or _DERIVED.get(name) != _stamp(name)):
+    stamp = _stamp(name) if name.startswith("derived:") else None
+    if name.startswith("derived:") and (name not in _REGISTRY or _DERIVED.get(name) != stamp):
         from fits.derive import derive_from_summary  # fits.derive imports this module
 
         relation = derive_from_summary(name[len("derived:"):]).relation
         register(name, functools.partial(_derived, name, relation), overwrite=True)
-        _DERIVED[name] = _stamp(name)
+        _DERIVED[name] = stamp
     elif name not in _REGISTRY and ":" in name:
         _import_relation(name)
     try:
